@@ -1,0 +1,65 @@
+"""Conversions between rotor forces ``(f_l, f_r)`` and total force and torque ``(F, tau)``.
+
+The book's input convention (DESIGN.md): ``u = (f_l, f_r)`` in newtons, left rotor
+first; ``F = f_l + f_r`` and ``tau = d (f_r - f_l)``. These two functions are the
+only place that mapping is written down.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vtolbook.params import VTOLParams
+
+__all__ = ["force_torque", "rotor_forces"]
+
+
+def force_torque(f_l, f_r, params: VTOLParams):
+    """Return total thrust and pitch torque from the two rotor forces.
+
+    Parameters
+    ----------
+    f_l, f_r : float or array_like
+        Left and right rotor forces, N.
+    params : VTOLParams
+        The vehicle (only the arm ``d`` is used).
+
+    Returns
+    -------
+    F : float or ndarray
+        Total thrust ``f_l + f_r``, N.
+    tau : float or ndarray
+        Torque ``d (f_r - f_l)``, N m (positive pitches the vehicle counter-clockwise,
+        right rotor up).
+    """
+    f_l = np.asarray(f_l, dtype=float)
+    f_r = np.asarray(f_r, dtype=float)
+    F = f_l + f_r
+    tau = params.d * (f_r - f_l)
+    return (F.item(), tau.item()) if F.ndim == 0 else (F, tau)
+
+
+def rotor_forces(F, tau, params: VTOLParams):
+    """Return the rotor forces that produce a total thrust and a torque.
+
+    Inverse of :func:`force_torque`: ``f_l = (F - tau/d)/2``, ``f_r = (F + tau/d)/2``.
+
+    Parameters
+    ----------
+    F : float or array_like
+        Total thrust, N.
+    tau : float or array_like
+        Pitch torque, N m.
+    params : VTOLParams
+        The vehicle (only the arm ``d`` is used).
+
+    Returns
+    -------
+    f_l, f_r : float or ndarray
+        Left and right rotor forces, N (not clipped to ``[0, f_max]``).
+    """
+    F = np.asarray(F, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    f_l = 0.5 * (F - tau / params.d)
+    f_r = 0.5 * (F + tau / params.d)
+    return (f_l.item(), f_r.item()) if f_l.ndim == 0 else (f_l, f_r)
