@@ -1,4 +1,4 @@
-"""The nonlinear planar-VTOL plant and a closed-loop simulator with a digital controller.
+r"""The nonlinear planar-VTOL plant and a closed-loop simulator with a digital controller.
 
 State ``x = (z, h, theta, zdot, hdot, thetadot)`` (m, m, rad, m/s, m/s, rad/s) and
 input ``u = (f_l, f_r)`` (N), as fixed in DESIGN.md.
@@ -10,7 +10,7 @@ the translational accelerations gives
 
 .. math::
 
-    \\ddot\\theta = \\frac{Q_\\theta - (a/M)(\\sin\\theta\\,Q_z - \\cos\\theta\\,Q_h)}
+    \ddot\theta = \frac{Q_\theta - (a/M)(\sin\theta\,Q_z - \cos\theta\,Q_h)}
                          {J - a^2/M},
 
 with generalized forces ``Q_z = -F sin(theta) - mu zdot``, ``Q_h = F cos(theta)``,
@@ -179,7 +179,8 @@ def hover_state(z: float = 0.0, h: float = 0.0) -> np.ndarray:
 
 def _check_time(t_final, dt):
     for name, value in (("t_final", t_final), ("dt", dt)):
-        if not (isinstance(value, int | float | np.floating) and math.isfinite(value) and value > 0):
+        number = isinstance(value, int | float | np.floating)
+        if not (number and math.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be a positive number of seconds, got {value!r}")
     if dt > t_final:
         raise ValueError(f"dt = {dt} s is longer than t_final = {t_final} s")

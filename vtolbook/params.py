@@ -209,9 +209,8 @@ class VTOLParams:
             raise ValueError(f"alpha must lie in [0, 1), got {alpha!r}")
         rng = np.random.default_rng(rng)
         factors = rng.uniform(1 - alpha, 1 + alpha, size=len(_PHYSICAL_FIELDS))
-        return self.replace(
-            **{name: getattr(self, name) * f for name, f in zip(_PHYSICAL_FIELDS, factors, strict=True)}
-        )
+        scaled = zip(_PHYSICAL_FIELDS, factors, strict=True)
+        return self.replace(**{name: getattr(self, name) * f for name, f in scaled})
 
     # ------------------------------------------------------- derived quantities
     @property
