@@ -40,6 +40,7 @@ __all__ = [
     "symbols",
     "derivation",
     "param_values",
+    "substitute",
     "hover_operating_point",
     "equilibria",
     "hover_jacobians",
@@ -119,7 +120,7 @@ def symbols() -> Symbols:
                    f_l, f_r, F, tau)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # identity hash: results are cached per derivation
 class Derivation:
     """Results of the Lagrangian derivation (all symbolic).
 
@@ -157,13 +158,21 @@ class Derivation:
         return self.method.eom
 
     def accelerations(self) -> sp.Matrix:
-        """Return ``qddot = M(q)^-1 forcing`` (simplified)."""
-        return sp.simplify(self.mass_matrix.LUsolve(self.forcing))
+        """Return ``qddot = M(q)^-1 forcing``, simplified.
+
+        The simplification takes several seconds; the result is cached.
+        """
+        return _simplified_accelerations(self)
 
     def state_derivative(self) -> sp.Matrix:
         """Return ``xdot = (qdot, M^-1 forcing)`` as a 6x1 matrix in the state symbols."""
         s = symbols()
         return sp.Matrix([*s.qd, *self.accelerations()])
+
+
+@functools.cache
+def _simplified_accelerations(der: Derivation) -> sp.Matrix:
+    return sp.simplify(der.mass_matrix.LUsolve(der.forcing))
 
 
 @functools.cache
@@ -251,8 +260,12 @@ def hover_operating_point() -> dict:
     return op
 
 
-def _at(expr, values: dict):
-    """Substitute velocities before coordinates (sympy needs derivatives replaced first)."""
+def substitute(expr, values: dict):
+    """Substitute values for states (and anything else) into a derived expression.
+
+    Velocities are replaced before coordinates: ``theta(t) -> 0`` first would turn
+    ``Derivative(theta(t), t)`` into ``Derivative(0, t)``.
+    """
     s = symbols()
     first = {k: v for k, v in values.items() if k in set(s.qd)}
     rest = {k: v for k, v in values.items() if k not in first}
@@ -272,7 +285,7 @@ def equilibria() -> list[dict]:
     d = derivation()
     rest = {v: 0 for v in s.qd}
     u_of = {s.f_l: (s.F - s.tau / s.d) / 2, s.f_r: (s.F + s.tau / s.d) / 2}
-    residual = _at(d.forcing, rest).subs(u_of)
+    residual = substitute(d.forcing, rest).subs(u_of)
     th = sp.Symbol("theta_e", real=True)
     residual = residual.subs(s.theta, th)
     # The horizontal equation reads -F sin(theta) = 0. Solve it for theta first (sympy's
@@ -297,9 +310,9 @@ def hover_jacobians() -> tuple[sp.Matrix, sp.Matrix]:
     s = symbols()
     d = derivation()
     op = hover_operating_point()
-    Minv = sp.simplify(_at(d.mass_matrix, op).inv())
-    dfdx = _at(d.forcing.jacobian(s.state), op)
-    dfdu = _at(d.forcing.jacobian(s.inputs), op)
+    Minv = sp.simplify(substitute(d.mass_matrix, op).inv())
+    dfdx = substitute(d.forcing.jacobian(s.state), op)
+    dfdu = substitute(d.forcing.jacobian(s.inputs), op)
     top = sp.zeros(3, 3).row_join(sp.eye(3))
     A = top.col_join(sp.simplify(Minv * dfdx))
     B = sp.zeros(3, 2).col_join(sp.simplify(Minv * dfdu))

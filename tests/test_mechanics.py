@@ -1,0 +1,134 @@
+import numpy as np
+import pytest
+import sympy as sp
+from vehicles import ASYMMETRIC, SYMMETRIC, VEHICLES
+
+from vtolbook import mechanics
+from vtolbook.dynamics import derivatives
+from vtolbook.params import VTOLParams
+
+
+@pytest.fixture(scope="module")
+def s():
+    return mechanics.symbols()
+
+
+@pytest.fixture(scope="module")
+def der():
+    return mechanics.derivation()
+
+
+def test_positions_follow_the_convention(s, der):
+    c, sn = sp.cos(s.theta), sp.sin(s.theta)
+    assert sp.simplify(der.positions["left"] - sp.Matrix([s.z - s.d * c, s.h - s.d * sn])) == \
+        sp.zeros(2, 1)
+    assert sp.simplify(der.positions["right"] - sp.Matrix([s.z + s.d * c, s.h + s.d * sn])) == \
+        sp.zeros(2, 1)
+
+
+def test_kinetic_energy_by_hand_including_cross_term(s, der):
+    zd, hd, td = s.qd
+    by_hand = (sp.Rational(1, 2) * (s.mc + s.ml + s.mr) * (zd**2 + hd**2)
+               + sp.Rational(1, 2) * (s.Jc + (s.ml + s.mr) * s.d**2) * td**2
+               + (s.ml - s.mr) * s.d * (zd * sp.sin(s.theta) - hd * sp.cos(s.theta)) * td)
+    assert sp.simplify(der.kinetic_energy - by_hand) == 0
+
+
+def test_potential_energy_includes_rotor_heights(s, der):
+    expected = (s.mc + s.ml + s.mr) * s.g * s.h + (s.mr - s.ml) * s.g * s.d * sp.sin(s.theta)
+    assert sp.simplify(der.potential_energy - expected) == 0
+
+
+def test_generalized_forces_match_report(s, der):
+    F = s.f_l + s.f_r
+    zd = s.qd[0]
+    phi = sp.Matrix([-F * sp.sin(s.theta) - s.mu * zd, F * sp.cos(s.theta),
+                     s.d * (s.f_r - s.f_l)])
+    assert sp.simplify(der.generalized_forces - phi) == sp.zeros(3, 1)
+
+
+def test_symmetric_equations_are_report_equation_5(s, der):
+    sym = {s.mr: s.ml}
+    M = s.mc + 2 * s.ml
+    J = s.Jc + 2 * s.ml * s.d**2
+    F = s.f_l + s.f_r
+    report = sp.Matrix([(-s.mu * s.qd[0] - F * sp.sin(s.theta)) / M,
+                        -s.g + F * sp.cos(s.theta) / M,
+                        s.d * (s.f_r - s.f_l) / J])
+    residual = der.mass_matrix.subs(sym) * report - der.forcing.subs(sym)
+    assert sp.simplify(residual) == sp.zeros(3, 1)
+
+
+def test_equilibria(s):
+    sols = mechanics.equilibria()
+    thetas = sorted(float(sol[s.theta]) for sol in sols)
+    assert thetas == pytest.approx([0.0, np.pi])
+    hover = next(sol for sol in sols if sol[s.theta] == 0)
+    assert sp.simplify(hover[s.F] - (s.mc + s.ml + s.mr) * s.g) == 0
+    assert sp.simplify(hover[s.tau] - (s.mr - s.ml) * s.g * s.d) == 0
+
+
+@pytest.mark.parametrize("name", VEHICLES)
+def test_hover_is_an_equilibrium_of_the_simulator(name):
+    p = VEHICLES[name]
+    xdot = derivatives(np.zeros(6), p.hover_rotor_forces, p)
+    np.testing.assert_allclose(xdot, 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", VEHICLES)
+def test_symbolic_equations_match_simulator(name, s, der):
+    """M(q) qddot = forcing, with qddot from the simulator, at random states."""
+    p = VEHICLES[name]
+    M = der.mass_matrix.subs(mechanics.param_values(p))
+    f = der.forcing.subs(mechanics.param_values(p))
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        x = rng.uniform(-2, 2, 6)
+        u = rng.uniform(0, 10, 2)
+        values = dict(zip(s.state, x, strict=True)) | {s.f_l: u[0], s.f_r: u[1]}
+        M_num = np.array(mechanics.substitute(M, values), dtype=float)
+        f_num = np.array(mechanics.substitute(f, values), dtype=float).ravel()
+        np.testing.assert_allclose(M_num @ derivatives(x, u, p)[3:], f_num, atol=1e-10)
+
+
+def _fd_jacobians(p, eps=1e-6):
+    x0 = np.zeros(6)
+    u0 = np.array(p.hover_rotor_forces)
+    A = np.empty((6, 6))
+    B = np.empty((6, 2))
+    for j in range(6):
+        e = np.zeros(6)
+        e[j] = eps
+        A[:, j] = (derivatives(x0 + e, u0, p) - derivatives(x0 - e, u0, p)) / (2 * eps)
+    for j in range(2):
+        e = np.zeros(2)
+        e[j] = eps
+        B[:, j] = (derivatives(x0, u0 + e, p) - derivatives(x0, u0 - e, p)) / (2 * eps)
+    return A, B
+
+
+@pytest.mark.parametrize("name", VEHICLES)
+def test_linearize_matches_finite_differences_of_plant(name):
+    p = VEHICLES[name]
+    A, B = mechanics.linearize(p)
+    A_fd, B_fd = _fd_jacobians(p)
+    np.testing.assert_allclose(A, A_fd, atol=1e-6)
+    np.testing.assert_allclose(B, B_fd, atol=1e-6)
+
+
+def test_asymmetric_vehicle_couples_pitch_and_altitude():
+    _, B = mechanics.linearize(ASYMMETRIC)
+    # with a heavier right rotor, a left-rotor push also changes the pitch rate differently
+    F_col = B @ np.array([1.0, 1.0])          # equal push on both rotors: pure F~
+    assert abs(F_col[5]) > 1e-3               # ...still pitches the asymmetric vehicle
+    for p in SYMMETRIC.values():
+        _, Bs = mechanics.linearize(p)
+        assert abs((Bs @ np.array([1.0, 1.0]))[5]) < 1e-12
+
+
+def test_linearize_uses_full_inertia():
+    p = VTOLParams.seed()
+    _, B = mechanics.linearize(p)
+    # tau = d (f_r - f_l): one newton of differential thrust on the right
+    assert B[5, 1] == pytest.approx(p.d / p.inertia)
+    assert B[5, 1] != pytest.approx(p.d / p.Jc)
