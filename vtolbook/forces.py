@@ -32,6 +32,8 @@ def force_torque(f_l, f_r, params: VTOLParams):
         Torque ``d (f_r - f_l)``, N m (positive pitches the vehicle counter-clockwise,
         right rotor up).
     """
+    if isinstance(f_l, float | int) and isinstance(f_r, float | int):  # fast path: sliders
+        return float(f_l + f_r), params.d * (f_r - f_l)
     f_l = np.asarray(f_l, dtype=float)
     f_r = np.asarray(f_r, dtype=float)
     F = f_l + f_r
@@ -58,6 +60,8 @@ def rotor_forces(F, tau, params: VTOLParams):
     f_l, f_r : float or ndarray
         Left and right rotor forces, N (not clipped to ``[0, f_max]``).
     """
+    if isinstance(F, float | int) and isinstance(tau, float | int):  # fast path: controllers
+        return 0.5 * (F - tau / params.d), 0.5 * (F + tau / params.d)
     F = np.asarray(F, dtype=float)
     tau = np.asarray(tau, dtype=float)
     f_l = 0.5 * (F - tau / params.d)
