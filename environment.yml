@@ -1,0 +1,34 @@
+# Conda alternative to `make .venv`: the same dependencies and lower bounds as pyproject.toml
+# (runtime and dev), then the package itself in editable mode.
+#   conda env create -f environment.yml && conda activate vtolbook
+#   pytest -n auto        # the same suite as `make test`, after `ruff check vtolbook tests benchmarks`
+#   jupyter lab --ip=127.0.0.1 --ServerApp.root_dir=notebooks
+# (`make lab` also installs jupyter/lab/settings/overrides.json into the environment; with
+# conda copy it to $CONDA_PREFIX/share/jupyter/lab/settings/ so chapters open as notebooks.)
+name: vtolbook
+channels:
+  - conda-forge
+dependencies:
+  - python=3.11
+  - pip
+  # runtime
+  - numpy>=2.4
+  - scipy>=1.17
+  - sympy>=1.14
+  - control>=0.10.2          # python-control
+  - matplotlib>=3.11
+  - ipywidgets>=8.1.9
+  - jupytext>=1.19.7
+  # dev
+  - pytest>=9.2
+  - pytest-xdist>=3.9
+  - nbval>=0.11
+  - nbformat>=5.10
+  - jupyterlab>=4.6.7
+  - ipykernel>=7.4
+  - ruff>=0.17.7
+  - pip:
+      # conda-forge lags behind these bounds (schemdraw 0.19, jupyterlab-myst 2.6 there)
+      - schemdraw>=0.23
+      - jupyterlab-myst>=2.7
+      - -e .
