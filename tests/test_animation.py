@@ -1,0 +1,274 @@
+"""Tests of vtolbook.animation: the vehicle drawing, frame decimation, the HTML player."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from IPython.display import HTML  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
+
+from vtolbook import animation  # noqa: E402
+from vtolbook.animation import (  # noqa: E402
+    TESTING_ENV_VAR,
+    TESTING_MAX_FRAMES,
+    animate,
+    draw_vehicle,
+    frame_indices,
+    rotor_positions,
+    snapshot,
+    thrust_scale,
+)
+from vtolbook.dynamics import SimResult, simulate  # noqa: E402
+from vtolbook.params import VTOLParams  # noqa: E402
+
+FRAME_RE = re.compile(r'frames\[(\d+)\] = "data:image/png;base64,')
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    plt.close("all")
+
+
+@pytest.fixture
+def params():
+    return VTOLParams.controlbook()
+
+
+@pytest.fixture
+def ax():
+    fig, ax = plt.subplots()
+    ax.set_aspect("equal")
+    return ax
+
+
+def synthetic_result(params, t_final=2.0, dt=0.01, r=None):
+    """A run with known states: a slow climb and a pitch oscillation."""
+    t = np.arange(int(round(t_final / dt)) + 1) * dt
+    x = np.zeros((t.size, 6))
+    x[:, 0] = 0.2 * t
+    x[:, 1] = 0.1 * t
+    x[:, 2] = 0.3 * np.sin(t)
+    u = np.tile(params.hover_rotor_forces, (t.size, 1))
+    return SimResult(t=t, x=x, u=u, r=r, params=params)
+
+
+def arrow_extent(arrow, theta):
+    """Measure a drawn FancyArrow along the body's up axis, from its polygon alone.
+
+    Returns the centre of the stem's base, the tip, and the largest distance of any
+    vertex from the line through the base along the up axis (small for an arrow that
+    points along that axis, about its length for one that does not).
+    """
+    verts = arrow.get_xy()
+    up = np.array([-math.sin(theta), math.cos(theta)])
+    side = np.array([math.cos(theta), math.sin(theta)])
+    along = verts @ up
+    base = verts[np.isclose(along, along.min(), atol=1e-12)].mean(axis=0)
+    tip = verts[np.argmax(along)]
+    spread = np.max(np.abs((verts - base) @ side))
+    return base, tip, spread
+
+
+# ---------------------------------------------------------------- geometry of the drawing
+def test_rotor_positions_follow_the_convention_for_a_tilted_vehicle(params):
+    theta = math.radians(30)
+    p_l, p_r = rotor_positions([1.0, 2.0, theta], params)
+    d = params.d
+    np.testing.assert_allclose(p_l, [1.0 - d * math.cos(theta), 2.0 - d * math.sin(theta)])
+    np.testing.assert_allclose(p_r, [1.0 + d * math.cos(theta), 2.0 + d * math.sin(theta)])
+    assert p_r[1] > p_l[1]  # positive theta: right rotor up
+
+
+def test_drawn_rotors_sit_at_p_l_and_p_r(ax, params):
+    theta = math.radians(30)
+    x = [0.5, 1.0, theta, 0, 0, 0]
+    v = draw_vehicle(ax, x, [5.0, 5.0], params)
+    p_l, p_r = rotor_positions(x, params)
+    np.testing.assert_allclose(v.rotors[0].center, p_l)
+    np.testing.assert_allclose(v.rotors[1].center, p_r)
+    assert v.rotors[1].center[1] > v.rotors[0].center[1]
+    assert v.rotors[0].angle == pytest.approx(30.0)
+    np.testing.assert_allclose(v.arm.get_xydata(), [p_l, p_r])
+    # the pod is centred on (z, h) and turned by theta
+    pod = v.pod.get_xy()
+    np.testing.assert_allclose(pod[:-1].mean(axis=0), [0.5, 1.0], atol=1e-12)
+    assert pod[:-1].max(axis=0)[0] - pod[:-1].min(axis=0)[0] > 0.5 * params.d  # rotated square
+
+
+def test_thrust_arrow_length_is_proportional_to_force(ax, params):
+    x = [0.0, 0.0, 0.0]
+    v = draw_vehicle(ax, x, [2.0, 4.0], params)
+
+    def length(arrow):
+        base, tip, _ = arrow_extent(arrow, 0.0)
+        return np.linalg.norm(tip - base)
+
+    assert length(v.arrows[1]) == pytest.approx(2 * length(v.arrows[0]), rel=1e-9)
+    assert length(v.arrows[0]) == pytest.approx(2.0 * thrust_scale(params), rel=1e-9)
+    # doubling the force doubles the length
+    short = length(v.arrows[0])
+    v.update(x, [4.0, 4.0])
+    assert length(v.arrows[0]) == pytest.approx(2 * short, rel=1e-9)
+
+
+def test_full_thrust_is_one_and_a_half_arm_lengths_along_body_up(ax, params):
+    theta = math.radians(30)
+    x = [0.0, 0.0, theta]
+    v = draw_vehicle(ax, x, [params.f_max, params.f_max], params)
+    p_l, p_r = rotor_positions(x, params)
+    for arrow, p in zip(v.arrows, (p_l, p_r), strict=True):
+        base, tip, spread = arrow_extent(arrow, theta)
+        np.testing.assert_allclose(base, p, atol=1e-12)
+        np.testing.assert_allclose(tip - base, 1.5 * params.d * np.array(
+            [-math.sin(theta), math.cos(theta)]), atol=1e-12)
+        assert spread < 0.15 * params.d  # the arrow lies along the up axis
+        assert tip[1] > base[1] and tip[0] < base[0]  # tilted right-rotor-up: thrust leans left
+
+
+def test_zero_force_hides_the_arrow_and_update_moves_the_same_artists(ax, params):
+    v = draw_vehicle(ax, [0, 0, 0], [0.0, 3.0], params)
+    assert not v.arrows[0].get_visible()
+    assert v.arrows[1].get_visible()
+    pod, rotor = v.pod, v.rotors[1]
+    n_patches = len(ax.patches)
+    changed = v.update([1.0, 2.0, 0.0], [3.0, 0.0])
+    assert v.pod is pod and v.rotors[1] is rotor and len(ax.patches) == n_patches
+    assert pod in changed and rotor in changed
+    np.testing.assert_allclose(rotor.center, [1.0 + params.d, 2.0])
+    assert v.arrows[0].get_visible() and not v.arrows[1].get_visible()
+
+
+def test_left_and_right_are_coloured_differently(ax, params):
+    v = draw_vehicle(ax, [0, 0, 0], [3.0, 3.0], params)
+    assert v.rotors[0].get_facecolor() != v.rotors[1].get_facecolor()
+    assert [lab.get_text() for lab in v.labels] == ["L", "R"]
+
+
+def test_ground_and_target(ax, params):
+    v = draw_vehicle(ax, [0, 1, 0], None, params, ground=0.0, target=(2.0, 3.0))
+    assert v.target is not None
+    np.testing.assert_allclose(v.target.get_xydata(), [[2.0, 3.0]])
+    assert any(line.get_label() == "ground" for line in ax.lines)
+
+
+def test_draw_vehicle_rejects_bad_input(ax, params):
+    with pytest.raises(ValueError, match="rotor forces"):
+        draw_vehicle(ax, [0, 0, 0], [1.0, 2.0, 3.0], params)
+    with pytest.raises(ValueError, match="state"):
+        draw_vehicle(ax, [0, np.nan, 0], None, params)
+
+
+# ------------------------------------------------------------------------ decimation
+def test_frame_indices_decimate_a_long_run():
+    t = np.arange(2001) * 0.01  # 20 s
+    idx = frame_indices(t, fps=20, max_frames=150)
+    assert len(idx) == 150
+    assert idx[0] == 0 and idx[-1] == t.size - 1
+    assert np.all(np.diff(idx) > 0)
+    # evenly spread: the steps differ by at most one sample
+    assert np.ptp(np.diff(idx)) <= 1
+
+
+def test_frame_indices_respect_the_frame_rate_for_a_short_run():
+    t = np.arange(101) * 0.01  # 1 s
+    idx = frame_indices(t, fps=20, max_frames=150)
+    assert len(idx) == 21
+    np.testing.assert_allclose(np.diff(t[idx]), 0.05, atol=1e-9)
+
+
+def test_frame_indices_single_sample_and_errors():
+    assert list(frame_indices(np.array([0.0]))) == [0]
+    with pytest.raises(ValueError):
+        frame_indices(np.array([]))
+    with pytest.raises(ValueError):
+        frame_indices(np.arange(10.0), fps=0)
+    with pytest.raises(ValueError):
+        frame_indices(np.arange(10.0), max_frames=0)
+
+
+# ------------------------------------------------------------------------- animation
+def test_animate_embeds_the_decimated_frames(monkeypatch, params):
+    monkeypatch.delenv(TESTING_ENV_VAR, raising=False)
+    result = synthetic_result(params, t_final=2.0)
+    n_figs = len(plt.get_fignums())
+    html = animate(result, fps=20, max_frames=12, title="test")
+    assert isinstance(html, HTML)
+    frames = [int(k) for k in FRAME_RE.findall(html.data)]
+    expected = len(frame_indices(result.t, fps=20, max_frames=12))
+    assert expected == 12
+    assert frames == list(range(expected))
+    # no stray pyplot figure is left behind
+    assert len(plt.get_fignums()) == n_figs
+
+
+def test_animate_plays_in_real_time(monkeypatch, params):
+    monkeypatch.delenv(TESTING_ENV_VAR, raising=False)
+    result = synthetic_result(params, t_final=1.0)
+    html = animate(result, fps=10, max_frames=50).data
+    assert len(FRAME_RE.findall(html)) == 11
+    # the player's frame interval is 100 ms: 10 frames per simulated second
+    assert re.search(r"new Animation\(frames, img_id, slider_id, 100(\.0)?,", html)
+
+
+def test_testing_flag_only_shortens_the_animation(monkeypatch, params):
+    result = synthetic_result(params, t_final=2.0)
+    monkeypatch.setenv(TESTING_ENV_VAR, "1")
+    html = animate(result, fps=20, max_frames=30).data
+    assert len(FRAME_RE.findall(html)) == TESTING_MAX_FRAMES
+
+
+def test_animate_follow_mode_and_reference_marker(monkeypatch, params):
+    monkeypatch.setenv(TESTING_ENV_VAR, "1")
+    r = np.column_stack([np.ones(201), 0.5 * np.ones(201)])
+    result = synthetic_result(params, t_final=2.0, r=r)
+    html = animate(result, follow=True, ground=0.0).data
+    assert len(FRAME_RE.findall(html)) == TESTING_MAX_FRAMES
+
+
+def test_animate_a_falling_vehicle(monkeypatch):
+    # the seed vehicle cannot hover: full thrust, and it still falls
+    monkeypatch.setenv(TESTING_ENV_VAR, "1")
+    p = VTOLParams.seed()
+    result = simulate(p, lambda t, x: (p.f_max, p.f_max), 20.0)
+    assert result.x[-1, 1] < -100
+    html = animate(result).data
+    assert len(FRAME_RE.findall(html)) == TESTING_MAX_FRAMES
+
+
+def test_animate_rejects_an_empty_result(params):
+    empty = SimResult(t=np.empty(0), x=np.empty((0, 6)), u=np.empty((0, 2)), r=None,
+                      params=params)
+    with pytest.raises(ValueError, match="empty"):
+        animate(empty)
+    with pytest.raises(TypeError, match="SimResult"):
+        animate(object())
+
+
+def test_fit_limits_hold_the_points_with_the_box_aspect():
+    zs, hs = np.array([0.0, 1.0]), np.array([-100.0, 0.0])
+    (z0, z1), (h0, h1) = animation._fit_limits(zs, hs, 2.0, 0.75)
+    assert z0 <= -2.0 and z1 >= 3.0 and h0 <= -102.0 and h1 >= 2.0
+    assert (h1 - h0) / (z1 - z0) == pytest.approx(0.75)
+
+
+# -------------------------------------------------------------------------- snapshot
+def test_snapshot_draws_one_vehicle_per_instant(params):
+    result = synthetic_result(params, t_final=2.0)
+    ax = snapshot(result, [0.0, 1.0, 2.0])
+    pods = [p for p in ax.patches if type(p) is Polygon]
+    assert len(pods) == 3
+    xl, yl = ax.get_xlim(), ax.get_ylim()
+    assert xl[0] < result.x[:, 0].min() and xl[1] > result.x[:, 0].max()
+    assert yl[0] < result.x[:, 1].min() and yl[1] > result.x[:, 1].max()
+    assert ax.get_xlabel() == "z (m)" and ax.get_ylabel() == "h (m)"
+    with pytest.raises(ValueError):
+        snapshot(result, [5.0])

@@ -1,0 +1,259 @@
+r"""Block diagrams drawn in code (schemdraw).
+
+Each function returns a :class:`schemdraw.Drawing`; in a notebook it shows
+itself as SVG, and ``drawing.save("file.png")`` or
+``drawing.get_imagedata("svg")`` write it out. Labels are matplotlib
+mathtext (``r"$\frac{1}{M s^2}$"``), so no LaTeX installation is needed.
+
+* :func:`block_chain` -- a left-to-right chain of transfer-function boxes.
+* :func:`longitudinal_open_loop` -- ``F~ -> 1/(M s^2) -> h~``.
+* :func:`lateral_open_loop` -- ``tau~ -> 1/(J s^2) -> theta~ -> -g/(s (s + mu/M)) -> z~``.
+* :func:`feedback_loop` -- reference, summing junction, controller, plant, output
+  and feedback path (optionally a sensor block and an input disturbance).
+
+With a :class:`~vtolbook.params.VTOLParams` the open-loop diagrams show the
+numbers of that vehicle, computed from it (never typed in); without one they
+are symbolic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import schemdraw
+from schemdraw import dsp, flow
+from schemdraw.elements import Label
+
+__all__ = [
+    "block_chain",
+    "longitudinal_open_loop",
+    "lateral_open_loop",
+    "feedback_loop",
+]
+
+_FONTSIZE = 14
+# Length of a signal arrow between two blocks, schemdraw units.
+_ARROW = 2.5
+# Signs at a summing junction, typeset as math (a true minus, not a hyphen).
+_SIGN_TEXT = {"+": "$+$", "-": "$-$", "": ""}
+
+
+def _drawing() -> schemdraw.Drawing:
+    # The matplotlib canvas renders mathtext (fractions, tildes) without LaTeX, and
+    # show=False keeps the drawing from popping up before the caller displays it.
+    d = schemdraw.Drawing(canvas="matplotlib", show=False)
+    d.config(fontsize=_FONTSIZE, unit=_ARROW)
+    return d
+
+
+def _check_labels(name: str, labels, n: int | None = None) -> list[str]:
+    if isinstance(labels, str):
+        raise TypeError(f"{name} must be a sequence of labels, not a single string")
+    labels = [str(s) for s in labels]
+    if n is not None and len(labels) != n:
+        raise ValueError(f"{name} must have {n} entries, got {len(labels)}")
+    return labels
+
+
+def _text(d: schemdraw.Drawing, xy, text: str, *, halign: str = "center",
+          valign: str = "center", fontsize: float = _FONTSIZE) -> None:
+    """Write text at a point without moving the drawing's current position."""
+    here, theta = d.here, d.theta
+    d.add(Label().at(xy).label(text, halign=halign, valign=valign, fontsize=fontsize))
+    d.here, d.theta = here, theta
+
+
+def _box(d: schemdraw.Drawing, label: str, caption: str | None = None):
+    box = d.add(flow.Box(h=1.6).label(label, fontsize=_FONTSIZE + 2))
+    if caption:
+        x, y = box.S
+        _text(d, (x, y - 0.2), caption, valign="top", fontsize=_FONTSIZE - 3)
+    return box
+
+
+def block_chain(
+    blocks: Sequence[str],
+    *,
+    input_label: str,
+    output_label: str,
+    signals: Sequence[str] | None = None,
+    captions: Sequence[str | None] | None = None,
+) -> schemdraw.Drawing:
+    r"""Draw a left-to-right chain of transfer-function boxes.
+
+    Parameters
+    ----------
+    blocks : sequence of str
+        Box labels, left to right (mathtext allowed, e.g. ``r"$\frac{1}{J s^2}$"``).
+    input_label : str
+        Signal entering the first box (written above the arrow).
+    output_label : str
+        Signal leaving the last box.
+    signals : sequence of str, optional
+        Signals between consecutive boxes (``len(blocks) - 1`` of them).
+    captions : sequence of str or None, optional
+        Small text under each box (e.g. the numeric value of a parameter).
+
+    Returns
+    -------
+    schemdraw.Drawing
+
+    Raises
+    ------
+    ValueError
+        For no blocks, or ``signals``/``captions`` of the wrong length.
+
+    Examples
+    --------
+    >>> d = block_chain([r"$\frac{1}{M s^2}$"], input_label=r"$\tilde F$",
+    ...                 output_label=r"$\tilde h$")
+    """
+    blocks = _check_labels("blocks", blocks)
+    if not blocks:
+        raise ValueError("block_chain needs at least one block")
+    signals = [""] * (len(blocks) - 1) if signals is None else _check_labels(
+        "signals", signals, len(blocks) - 1)
+    captions = [None] * len(blocks) if captions is None else list(captions)
+    if len(captions) != len(blocks):
+        raise ValueError(f"captions must have {len(blocks)} entries, got {len(captions)}")
+    d = _drawing()
+    d.add(flow.Arrow().right().length(_ARROW).label(input_label, loc="top"))
+    for k, label in enumerate(blocks):
+        _box(d, label, captions[k])
+        text = signals[k] if k < len(signals) else output_label
+        d.add(flow.Arrow().right().length(_ARROW).label(text, loc="top"))
+    return d
+
+
+def _fmt(value: float) -> str:
+    """Four significant digits, without a trailing exponent for ordinary sizes."""
+    return f"{value:.4g}"
+
+
+def longitudinal_open_loop(params=None) -> schemdraw.Drawing:
+    r"""Draw the linearized altitude dynamics ``F~ -> 1/(M s^2) -> h~``.
+
+    Parameters
+    ----------
+    params : VTOLParams, optional
+        If given, the box shows the vehicle's total mass ``M = m_c + m_l + m_r``
+        as a number (and the symbolic form underneath); otherwise symbolic.
+
+    Returns
+    -------
+    schemdraw.Drawing
+    """
+    if params is None:
+        block = r"$\dfrac{1}{M\,s^2}$"
+        caption = r"$M = m_c + m_l + m_r$"
+    else:
+        M = params.total_mass
+        block = rf"$\dfrac{{1}}{{{_fmt(M)}\, s^2}}$"
+        caption = rf"$M = m_c + m_l + m_r = {_fmt(M)}$ kg"
+    return block_chain([block], input_label=r"$\tilde F$", output_label=r"$\tilde h$",
+                       captions=[caption])
+
+
+def lateral_open_loop(params=None) -> schemdraw.Drawing:
+    r"""Draw the linearized lateral dynamics, torque to pitch to position.
+
+    ``tau~ -> 1/(J s^2) -> theta~ -> -g/(s (s + mu/M)) -> z~``.
+
+    The pitch inertia is ``J = J_c + (m_l + m_r) d^2`` -- the rotors count,
+    not the pod alone (the VTOL report uses ``J_c``).
+
+    Parameters
+    ----------
+    params : VTOLParams, optional
+        If given, the boxes show the vehicle's ``J``, ``g`` and ``mu/M`` as
+        numbers; otherwise symbolic.
+
+    Returns
+    -------
+    schemdraw.Drawing
+    """
+    if params is None:
+        blocks = [r"$\dfrac{1}{J\,s^2}$", r"$\dfrac{-g}{s\,(s + \mu/M)}$"]
+        captions = [r"$J = J_c + (m_l + m_r)\, d^2$", r"$M = m_c + m_l + m_r$"]
+    else:
+        J, M, g = params.inertia, params.total_mass, params.g
+        a = params.mu / M
+        blocks = [rf"$\dfrac{{1}}{{{_fmt(J)}\, s^2}}$",
+                  rf"$\dfrac{{-{_fmt(g)}}}{{s\,(s + {_fmt(a)})}}$"]
+        captions = [rf"$J = J_c + (m_l + m_r)\, d^2 = {_fmt(J)}$ kg m$^2$",
+                    rf"$\mu/M = {_fmt(a)}$ 1/s"]
+    return block_chain(blocks, input_label=r"$\tilde\tau$", output_label=r"$\tilde z$",
+                       signals=[r"$\tilde\theta$"], captions=captions)
+
+
+def feedback_loop(
+    controller_label: str,
+    plant_label: str,
+    *,
+    reference_label: str = "$r$",
+    error_label: str = "$e$",
+    input_label: str = "$u$",
+    output_label: str = "$y$",
+    sensor_label: str | None = None,
+    disturbance_label: str | None = None,
+    signs: tuple[str, str] = ("+", "-"),
+) -> schemdraw.Drawing:
+    r"""Draw a single feedback loop.
+
+    ``r`` enters a summing junction, the error ``e`` drives the controller,
+    its output ``u`` drives the plant, the output ``y`` is fed back (through
+    a sensor block if given) to the junction's lower input.
+
+    Parameters
+    ----------
+    controller_label, plant_label : str
+        Labels of the two boxes (mathtext allowed, e.g. ``r"$k_P + k_D s$"``).
+    reference_label, error_label, input_label, output_label : str, optional
+        Signal labels.
+    sensor_label : str, optional
+        Label of a block in the feedback path; a plain wire if omitted.
+    disturbance_label : str, optional
+        If given, a disturbance added to ``u`` at a second summing junction
+        before the plant.
+    signs : (str, str), optional
+        Signs written at the junction's reference and feedback inputs.
+
+    Returns
+    -------
+    schemdraw.Drawing
+    """
+    if len(signs) != 2:
+        raise ValueError(f"signs must be two strings (reference, feedback), got {signs!r}")
+    signs = tuple(_SIGN_TEXT.get(sign, sign) for sign in signs)
+    d = _drawing()
+    d.add(flow.Arrow().right().length(_ARROW).label(reference_label, loc="top"))
+    s = d.add(dsp.Sum().anchor("W"))
+    _text(d, (s.W[0] - 0.15, s.W[1] + 0.3), signs[0], halign="right", valign="bottom")
+    d.add(flow.Arrow().at(s.E).right().length(_ARROW).label(error_label, loc="top"))
+    d.add(flow.Box(h=1.6).label(controller_label, fontsize=_FONTSIZE + 2))
+    d.add(flow.Arrow().right().length(_ARROW).label(input_label, loc="top"))
+    if disturbance_label is not None:
+        s2 = d.add(dsp.Sum().anchor("W"))
+        d.add(flow.Arrow().at((s2.N[0], s2.N[1] + 1.5)).down().toy(s2.N)
+              .label(disturbance_label, loc="start", halign="center", valign="bottom",
+                     ofst=(0, 0.2)))
+        _text(d, (s2.N[0] + 0.15, s2.N[1] + 0.15), "$+$", halign="left", valign="bottom")
+        _text(d, (s2.W[0] - 0.15, s2.W[1] + 0.3), "$+$", halign="right", valign="bottom")
+        d.add(flow.Arrow().at(s2.E).right().length(_ARROW * 0.6))
+    plant = d.add(flow.Box(h=1.6).label(plant_label, fontsize=_FONTSIZE + 2))
+    d.add(flow.Line().at(plant.E).right().length(_ARROW * 0.6))
+    tap = d.add(flow.Dot())
+    d.add(flow.Arrow().at(tap.center).right().length(_ARROW * 0.8)
+          .label(output_label, loc="top"))
+    d.add(flow.Line().at(tap.center).down().length(2.2))
+    if sensor_label is not None:
+        x_mid = (tap.center[0] + s.S[0]) / 2
+        d.add(flow.Arrow().left().tox(x_mid + 1.0))
+        sensor = d.add(flow.Box(h=1.4, w=2.0).anchor("E").label(sensor_label,
+                                                                fontsize=_FONTSIZE))
+        d.add(flow.Line().at(sensor.W).left().tox(s.S))
+    else:
+        d.add(flow.Line().left().tox(s.S))
+    d.add(flow.Arrow().up().toy(s.S))
+    _text(d, (s.S[0] - 0.3, s.S[1] - 0.15), signs[1], halign="right", valign="top")
+    return d
