@@ -2,7 +2,8 @@
 
 Each chapter ``notebooks/NN-name.md`` is a jupytext MyST-Markdown notebook. pytest collects
 it as an nbval notebook: every code cell is one test item, run in order in one kernel, and
-the chapter fails if a cell raises (a cell tagged ``raises-exception`` may raise).
+the chapter fails if a cell raises (a cell tagged ``raises-exception`` may raise); the cells
+after a failed one are skipped.
 
 * Lax semantics always (as ``--nbval-lax``): the chapters store no outputs, and widget and
   figure outputs differ from run to run, so outputs are never compared. What a chapter
@@ -77,6 +78,7 @@ class ChapterNotebook(IPyNbFile):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self.compare_outputs = False
+        self.failed_cell: int | None = None
 
     def collect(self):
         # nbval's own collect() reads the file with nbformat (.ipynb only); this is the same
@@ -95,7 +97,19 @@ class ChapterNotebook(IPyNbFile):
 
 
 class ChapterCell(IPyNbCell):
-    """One code cell of a chapter."""
+    """One code cell of a chapter; after a failed cell, the chapter's later cells are skipped.
+
+    (They would fail too, mostly with ``NameError``s that hide the first error.)
+    """
+
+    def runtest(self):
+        if self.parent.failed_cell is not None:
+            pytest.skip(f"cell {self.parent.failed_cell} of this chapter failed")
+        try:
+            super().runtest()
+        except Exception:
+            self.parent.failed_cell = self.cell_num
+            raise
 
     def reportinfo(self):
         # nbval's "path::Cell N" shows as "00-x::md::Cell N" in pytest's verbose lines.
