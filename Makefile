@@ -43,7 +43,7 @@ help:
 
 $(INSTALLED): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
-	  { echo "error: $(PYTHON) is older than 3.11 (try: make PYTHON=python3.11 ...)" >&2; exit 1; }
+	  { echo "error: need $(PYTHON) >= 3.11 with venv (or: make PYTHON=python3.12 ...)" >&2; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -e '.[dev]'
 	touch $@
