@@ -9,15 +9,20 @@ The pattern every chapter uses::
 :func:`panel` wraps :func:`ipywidgets.interactive_output`, so the figure is drawn
 once when the panel is created (which is what runs in CI) and again on each slider
 move. Keep ``draw`` fast (well under 0.1 s): a slider that lags does not teach.
+The fastest pattern builds the figure once, and ``draw`` only changes the artists'
+data and calls :func:`show_png` (one PNG at a fixed size, without the tight-bounding-box
+pass that ``display(fig)`` does): about 70 ms per redraw for two axes.
 """
 
 from __future__ import annotations
 
+import io
 from collections.abc import Callable
 
 import ipywidgets as widgets
+from IPython.display import Image, display
 
-__all__ = ["slider", "int_slider", "panel"]
+__all__ = ["slider", "int_slider", "panel", "show_png"]
 
 
 def _style(description: str, unit: str) -> dict:
@@ -67,3 +72,22 @@ def panel(draw: Callable[..., object], **controls: widgets.ValueWidget) -> widge
         raise ValueError("panel() needs at least one control")
     out = widgets.interactive_output(draw, controls)
     return widgets.VBox([widgets.VBox(list(controls.values())), out])
+
+
+def show_png(fig, dpi: float = 80) -> None:
+    """Display a matplotlib figure as one PNG at its own size.
+
+    Cheaper than ``display(fig)`` (no tight bounding box, no second rendering), which
+    is what a slider panel redrawing a persistent figure wants.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure (a ``matplotlib.figure.Figure`` made without pyplot is not shown
+        a second time by the inline backend).
+    dpi : float, optional
+        Resolution of the PNG.
+    """
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    display(Image(buf.getvalue()))
