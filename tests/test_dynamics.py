@@ -47,6 +47,8 @@ def test_saturation_is_applied():
     res = simulate(p, lambda t, x: (-5.0, 3 * p.f_max), 0.5)
     np.testing.assert_array_equal(res.u[:, 0], 0.0)
     np.testing.assert_array_equal(res.u[:, 1], p.f_max)
+    np.testing.assert_array_equal(res.u_cmd, np.tile([-5.0, 3 * p.f_max], (len(res.t), 1)))
+    assert res.saturated.all()
 
 
 def test_torque_sign_right_rotor_pitches_up_and_drives_negative_z():

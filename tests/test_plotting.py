@@ -180,3 +180,17 @@ def test_bad_input():
         plot_response(empty)
     with pytest.raises(ValueError, match="r_names"):
         plot_response(make_result(r=np.ones((101, 1))), r_names=("z", "h"))
+
+
+def test_commanded_forces_are_shown_only_when_the_rotors_saturate():
+    p = VTOLParams.controlbook()
+    fine = simulate(p, lambda t, x: p.hover_rotor_forces, 0.5)
+    clipped = simulate(p, lambda t, x: (-1.0, 2 * p.f_max), 0.5)
+    gids = []
+    for result in (fine, clipped):
+        fig, ax = plt.subplots()
+        plot_rotor_forces(ax, result)
+        gids.append({line.get_gid(): line for line in ax.get_lines() if line.get_gid()})
+    assert "commanded-1" not in gids[0]
+    np.testing.assert_allclose(gids[1]["commanded-1"].get_ydata(), 2 * p.f_max)
+    np.testing.assert_allclose(gids[1]["commanded-0"].get_ydata(), -1.0)

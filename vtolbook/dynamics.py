@@ -82,6 +82,9 @@ class SimResult:
         Reference recorded at each sample, if a reference was given.
     params : VTOLParams
         The vehicle that was simulated.
+    u_cmd : ndarray, shape (n, 2) or None
+        Rotor forces the controller asked for, before clipping, N; where it differs
+        from ``u`` the rotors saturated.
     """
 
     t: np.ndarray
@@ -89,6 +92,12 @@ class SimResult:
     u: np.ndarray
     r: np.ndarray | None
     params: VTOLParams
+    u_cmd: np.ndarray | None = None
+
+    @property
+    def saturated(self) -> np.ndarray | None:
+        """Boolean array (n, 2): where each rotor's command was clipped (None if unknown)."""
+        return None if self.u_cmd is None else self.u_cmd != self.u
 
     def state(self, name: str) -> np.ndarray:
         """Return one state component by name (e.g. ``"theta"``)."""
@@ -242,6 +251,7 @@ def simulate(
     t = np.arange(n) * dt
     X = np.empty((n, 6))
     U = np.empty((n, 2))
+    U_cmd = np.empty((n, 2))
     R = None
     k = _Constants(params)
     f_max = params.f_max
@@ -255,6 +265,7 @@ def simulate(
         X[i] = (z, h, th, zd, hd, thd)
         ti = float(t[i])
         f_l, f_r = _rotor_command(control, ti, X[i].copy())
+        U_cmd[i] = (f_l, f_r)
         # the rotors saturate: each force in [0, f_max]
         f_l = 0.0 if f_l < 0.0 else (f_max if f_l > f_max else f_l)
         f_r = 0.0 if f_r < 0.0 else (f_max if f_r > f_max else f_r)
@@ -292,7 +303,7 @@ def simulate(
                 f"{np.array2string(X[i], precision=3)}. Check the controller's gains and signs.",
                 t=ti, x=X[i].copy(),
             )
-    return SimResult(t=t, x=X, u=U, r=R, params=params)
+    return SimResult(t=t, x=X, u=U, r=R, params=params, u_cmd=U_cmd)
 
 
 def _rotor_command(control, t, x):

@@ -224,6 +224,13 @@ def plot_rotor_forces(
     for j, name in enumerate((r"$f_l$ (left)", r"$f_r$ (right)")):
         ax.plot(t, u[:, j], drawstyle="steps-post", color=colors[j], linestyle=linestyles[j],
                 label=f"{label_prefix}{name}")
+    u_cmd = getattr(result, "u_cmd", None)
+    if u_cmd is not None and not np.array_equal(u_cmd, u):
+        # the rotors saturated: show what the controller asked for, clipped to the view
+        for j in range(2):
+            ax.plot(t, u_cmd[:, j], drawstyle="steps-post", color=colors[j], linewidth=0.9,
+                    linestyle=":", alpha=0.8, gid=f"commanded-{j}",
+                    label=f"{label_prefix}commanded" if j == 0 else None)
     params = getattr(result, "params", None)
     if params is not None and limits:
         f_max = params.f_max
