@@ -48,8 +48,11 @@ def test_transfer_functions_match_state_space(name):
     s = 1j * w
     np.testing.assert_allclose(models.altitude_tf(p)(s), lon(s), rtol=1e-10)
     np.testing.assert_allclose(models.pitch_tf(p)(s), lat(s)[1, 0], rtol=1e-10)
-    cascade = models.lateral_tf(p) * models.pitch_tf(p)
+    cascade = models.position_tf(p)
+    assert cascade.input_labels == ["tau"] and cascade.output_labels == ["z"]
     np.testing.assert_allclose(cascade(s), lat(s)[0, 0], rtol=1e-10)
+    J, k = p.inertia, p.mu / p.total_mass
+    np.testing.assert_allclose(cascade(s), -p.g / (J * s**3 * (s + k)), rtol=1e-10)
 
 
 def test_pitch_gain_uses_full_inertia():
@@ -74,7 +77,7 @@ def test_hover_model_is_the_jacobian():
 
 
 @pytest.mark.parametrize("fn", [models.longitudinal, models.lateral, models.altitude_tf,
-                                models.pitch_tf, models.lateral_tf])
+                                models.pitch_tf, models.lateral_tf, models.position_tf])
 def test_split_models_refuse_asymmetric_vehicles(fn):
     with pytest.raises(ValueError, match="m_l"):
         fn(ASYMMETRIC)

@@ -33,6 +33,7 @@ __all__ = [
     "altitude_tf",
     "pitch_tf",
     "lateral_tf",
+    "position_tf",
 ]
 
 
@@ -140,3 +141,14 @@ def lateral_tf(params: VTOLParams) -> control.TransferFunction:
     _require_symmetric(params, "lateral_tf()")
     return control.tf([-params.g], [1.0, params.mu / params.total_mass, 0.0],
                       inputs="theta", outputs="z", name="lateral_position")
+
+
+def position_tf(params: VTOLParams) -> control.TransferFunction:
+    """Return the open-loop cascade ``Z(s)/tau(s) = -g / (J s^3 (s + mu/M))`` (m/(N m)).
+
+    The series connection of :func:`pitch_tf` and :func:`lateral_tf`, with its signals
+    named ``tau`` and ``z`` (a plain product of the two would lose the names).
+    """
+    cascade = lateral_tf(params) * pitch_tf(params)
+    return control.tf(cascade.num, cascade.den, inputs="tau", outputs="z",
+                      name="lateral_cascade")
