@@ -56,11 +56,17 @@ lab: .venv
 	$(BIN)/jupyter lab --ServerApp.root_dir=notebooks --ServerApp.ip=127.0.0.1 \
 	  $(ALLOW_ROOT) $(LAB_ARGS)
 
-# Lint and tests both run; the target fails if either does.
+# Every chapter must run with either vehicle: after the whole suite (with the vehicle of
+# VTOLBOOK_PARAMS, the seed by default) the chapters run once more with the other one.
+OTHER_VEHICLE := $(if $(filter controlbook,$(VTOLBOOK_PARAMS)),seed,controlbook)
+
+# Lint and both test passes all run; the target fails if any does.
 test: .venv
 	@status=0; \
 	echo "$(BIN)/ruff check $(LINT_DIRS)"; $(BIN)/ruff check $(LINT_DIRS) || status=1; \
 	echo "$(BIN)/pytest -n $(PYTEST_WORKERS)"; $(BIN)/pytest -n $(PYTEST_WORKERS) || status=1; \
+	echo "VTOLBOOK_PARAMS=$(OTHER_VEHICLE) $(BIN)/pytest -n $(PYTEST_WORKERS) notebooks"; \
+	VTOLBOOK_PARAMS=$(OTHER_VEHICLE) $(BIN)/pytest -n $(PYTEST_WORKERS) notebooks || status=1; \
 	exit $$status
 
 # The book: each chapter executed (in notebooks/, so relative paths work) by jupytext into
