@@ -37,6 +37,12 @@ def test_derived_quantities():
     assert p.d * (f_r - f_l) == pytest.approx(p.hover_torque)
     assert p.hover_torque == pytest.approx((0.4 - 0.2) * 10.0 * 0.5)
     assert f_r > f_l
+    assert p.thrust_to_weight == pytest.approx(40.0 / 16.0)
+    # centre of mass: (mc * 0 + ml * (-d) + mr * d) / M along the arm
+    assert p.cm_offset == pytest.approx((0.4 - 0.2) * 0.5 / 1.6)
+    # parallel-axis theorem: J about the pod centre = J_cm + M e^2
+    assert p.inertia_about_cm + p.total_mass * p.cm_offset**2 == pytest.approx(p.inertia)
+    assert VTOLParams.controlbook().inertia_about_cm == VTOLParams.controlbook().inertia
 
 
 def test_seed_inertia_is_not_Jc():

@@ -122,7 +122,7 @@ class _Constants:
         self.a = (p.ml - p.mr) * p.d  # kinetic-energy cross-term coefficient, kg m
         self.inv_M = 1.0 / M
         self.a_over_M = self.a / M
-        self.inv_Jeff = 1.0 / (p.inertia - self.a * self.a / M)
+        self.inv_Jeff = 1.0 / p.inertia_about_cm  # J - a^2/M
         self.mu = p.mu
         self.d = p.d
         self.g = p.g

@@ -245,6 +245,27 @@ class VTOLParams:
         return (self.mc / 2 + self.ml) * self.g, (self.mc / 2 + self.mr) * self.g
 
     @property
+    def thrust_to_weight(self) -> float:
+        """Thrust-to-weight ratio ``2 f_max / weight``; the vehicle can hover only if >= 1."""
+        return 2.0 * self.f_max / self.weight
+
+    @property
+    def cm_offset(self) -> float:
+        """Distance of the centre of mass from the pod centre along the arm, m.
+
+        ``(m_r - m_l) d / M``: positive towards the right rotor, zero for equal rotors.
+        """
+        return (self.mr - self.ml) * self.d / self.total_mass
+
+    @property
+    def inertia_about_cm(self) -> float:
+        """Pitch inertia about the centre of mass, ``J - M e^2`` with ``e`` the offset, kg m^2.
+
+        Equal to :attr:`inertia` for equal rotor masses.
+        """
+        return self.inertia - self.total_mass * self.cm_offset**2
+
+    @property
     def can_hover(self) -> bool:
         """Whether each rotor's hover share lies within ``[0, f_max]``."""
         return all(0.0 <= f <= self.f_max for f in self.hover_rotor_forces)
