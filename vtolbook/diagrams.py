@@ -31,7 +31,11 @@ __all__ = [
     "feedback_loop",
 ]
 
-_FONTSIZE = 14
+_FONTSIZE = 11
+# Drawing scale, inches per schemdraw unit (schemdraw's default is 0.5). With 0.38 the
+# three-block lateral chain is about 560 pt (750 px) wide and fits a notebook's output
+# area beside JupyterLab's sidebar; JupyterLab does not shrink a wide SVG.
+_INCHES_PER_UNIT = 0.38
 # Length of a signal arrow between two blocks, schemdraw units.
 _ARROW = 2.5
 # Signs at a summing junction, typeset as math (a true minus, not a hyphen).
@@ -42,7 +46,7 @@ def _drawing() -> schemdraw.Drawing:
     # The matplotlib canvas renders mathtext (fractions, tildes) without LaTeX, and
     # show=False keeps the drawing from popping up before the caller displays it.
     d = schemdraw.Drawing(canvas="matplotlib", show=False)
-    d.config(fontsize=_FONTSIZE, unit=_ARROW)
+    d.config(fontsize=_FONTSIZE, unit=_ARROW, inches_per_unit=_INCHES_PER_UNIT)
     return d
 
 

@@ -27,8 +27,9 @@ __all__ = ["slider", "int_slider", "panel", "show_png"]
 
 def _style(description: str, unit: str) -> dict:
     label = f"{description} ({unit})" if unit else description
-    return dict(description=label, style={"description_width": "initial"},
-                layout=widgets.Layout(width="420px"), continuous_update=True)
+    # one description width for every slider, so the sliders of a panel line up
+    return dict(description=label, style={"description_width": "190px"},
+                layout=widgets.Layout(width="500px"), continuous_update=True)
 
 
 def slider(description: str, value: float, min: float, max: float, step: float,
