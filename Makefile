@@ -23,10 +23,11 @@ ALLOW_ROOT := $(if $(filter 0,$(shell id -u)),--allow-root)
 PYTEST_WORKERS ?= auto
 LINT_DIRS := $(wildcard vtolbook tests benchmarks)
 
-CHAPTERS := $(sort $(wildcard notebooks/[0-9][0-9]-*.md))
-BOOK_IPYNB := $(patsubst notebooks/%.md,_build/ipynb/%.ipynb,$(CHAPTERS))
-BOOK_HTML := $(patsubst notebooks/%.md,_build/html/%.html,$(CHAPTERS))
-PACKAGE_SOURCES := $(wildcard vtolbook/*.py)
+# `make book`: the packages of the `book` extra (Sphinx, myst-nb, ...), installed into .venv on
+# the first `make book` (and again after pyproject.toml changes), never by `make lab`/`make test`.
+BOOK_INSTALLED := $(VENV)/.installed-book
+# Extra arguments for sphinx-build, e.g. make book SPHINXOPTS=-W (warnings fail the build).
+SPHINXOPTS ?=
 
 .DEFAULT_GOAL := help
 .PHONY: help .venv lab test book clean
@@ -69,32 +70,19 @@ test: .venv
 	VTOLBOOK_PARAMS=$(OTHER_VEHICLE) $(BIN)/pytest -n $(PYTEST_WORKERS) notebooks || status=1; \
 	exit $$status
 
-# The book: each chapter executed (in notebooks/, so relative paths work) by jupytext into
-# _build/ipynb/, then rendered to HTML. Full animations: VTOLBOOK_TESTING is not set.
-book: _build/html/index.html
-# Keep the executed notebooks: an unchanged chapter is not run again.
-.SECONDARY: $(BOOK_IPYNB)
+# The book: Sphinx with myst-nb and sphinx-book-theme (configured in book/conf.py) reads the
+# chapters, executes each one (in notebooks/; a cell that raises fails the build), and writes
+# _build/html/index.html with one page per chapter. Full animations: VTOLBOOK_TESTING is unset.
+# Sphinx is incremental: it re-runs a chapter only when the chapter, a vtolbook/ module or
+# VTOLBOOK_PARAMS changed since the last build, so `make book` always calls it. -j auto: two
+# chapters at once on two cores; -T: a failed cell's traceback is printed, not just its file.
+book: $(BOOK_INSTALLED)
+	$(BIN)/sphinx-build -b html -j auto -T $(SPHINXOPTS) book _build/html
+	@echo "book: _build/html/index.html"
 
-_build/ipynb/%.ipynb: notebooks/%.md $(PACKAGE_SOURCES) | .venv
-	@mkdir -p $(@D)
-	$(BIN)/jupytext --to ipynb --execute --run-path notebooks --output $@ $<
-
-_build/html/%.html: _build/ipynb/%.ipynb
-	@mkdir -p $(@D)
-	$(BIN)/jupyter nbconvert --to html --output-dir $(@D) $<
-
-_build/html/index.html: $(BOOK_HTML)
-	@mkdir -p $(@D)
-	@{ echo '<!DOCTYPE html>'; \
-	   echo '<html><head><meta charset="utf-8"><title>vtolbook</title></head><body>'; \
-	   echo '<h1>vtolbook: feedback control of a planar VTOL</h1>'; echo '<ul>'; \
-	   for md in $(CHAPTERS); do \
-	     name=$$(basename $$md .md); \
-	     title=$$(sed -n 's/^# //p' $$md | head -n 1 | sed 's/&/\&amp;/g; s/</\&lt;/g; s/>/\&gt;/g'); \
-	     echo "<li><a href=\"$$name.html\">$${title:-$$name}</a></li>"; \
-	   done; \
-	   echo '</ul></body></html>'; } > $@
-	@echo "book: $@"
+$(BOOK_INSTALLED): pyproject.toml $(INSTALLED)
+	$(BIN)/pip install -e '.[book]'
+	touch $@
 
 clean:
 	rm -rf $(VENV) _build .pytest_cache .ruff_cache *.egg-info

@@ -1,8 +1,9 @@
 # Conda alternative to `make .venv`: the same dependencies and lower bounds as pyproject.toml
-# (runtime and dev), then the package itself in editable mode.
+# (runtime, dev and book), then the package itself in editable mode.
 #   conda env create -f environment.yml && conda activate vtolbook
 #   pytest -n auto        # the same suite as `make test`, after `ruff check vtolbook tests benchmarks`
 #   jupyter lab --ip=127.0.0.1 --ServerApp.root_dir=notebooks
+#   sphinx-build -b html -j auto book _build/html    # the HTML book, as `make book`
 # (`make lab` also installs jupyter/lab/settings/overrides.json into the environment; with
 # conda copy it to $CONDA_PREFIX/share/jupyter/lab/settings/ so chapters open as notebooks.)
 name: vtolbook
@@ -31,4 +32,10 @@ dependencies:
       # conda-forge lags behind these bounds (schemdraw 0.19, jupyterlab-myst 2.6 there)
       - schemdraw>=0.23
       - jupyterlab-myst>=2.7
+      # book (the `book` extra): only for `make book`, i.e. the sphinx-build line above;
+      # from PyPI like the two above, so that its bounds are the ones pyproject.toml tested
+      - sphinx>=9.0.4
+      - myst-nb>=1.4
+      - sphinx-book-theme>=1.4
+      - sphinx-design>=0.8
       - -e .

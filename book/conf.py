@@ -1,0 +1,137 @@
+"""Sphinx configuration of the static HTML book (``make book``).
+
+Sphinx + myst-nb + sphinx-book-theme, the stack of Jupyter Book 1, configured directly.
+The source folder is this one, ``book/``: it holds the front page ``index.md``, and
+``notebooks`` is a symlink to the repository's ``notebooks/``, so the chapters are read
+where they are (as jupytext MyST text notebooks) and run with ``notebooks/`` as their
+working folder, as in JupyterLab and in the tests. Nothing is copied or generated in
+``notebooks/``.
+
+Build by hand (what ``make book`` runs)::
+
+    .venv/bin/sphinx-build -b html -j auto -T book _build/html
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+BOOK = Path(__file__).resolve().parent
+ROOT = BOOK.parent
+
+project = "vtolbook"
+html_title = "vtolbook"
+copyright = "the vtolbook authors (MIT licence)"
+
+extensions = [
+    "myst_nb",        # reads the MyST text notebooks, executes them, renders their outputs
+    "sphinx_design",  # the {dropdown} directive of the exercises' solutions
+]
+
+# Only the front page and the chapters are documents (not notebooks/.ipynb_checkpoints, a
+# scratch notebook or a README a student may add beside the chapters).
+include_patterns = ["index.md", "notebooks/[0-9][0-9]-*.md"]
+exclude_patterns = ["**/.ipynb_checkpoints"]
+# A .md is a notebook when it has a jupytext header (the chapters), plain MyST otherwise.
+source_suffix = {".md": "myst-nb"}
+
+# ---------------------------------------------------------------------------- MyST
+# What the chapters use: ::: fences for admonitions and dropdowns, $...$ and $$...$$ math,
+# bare \begin{...} environments in math.
+myst_enable_extensions = ["colon_fence", "dollarmath", "amsmath"]
+myst_heading_anchors = 3
+# MathJax typesets only what MyST marks as math, plus outputs of these classes. text_html is
+# added for HTML outputs that carry $$...$$ LaTeX, as python-control's systems do (JupyterLab
+# typesets those too).
+myst_mathjax_classes = "tex2jax_process|mathjax_process|math|output_area|text_html"
+
+# ------------------------------------------------------------------------- myst-nb
+# Every chapter is executed whenever Sphinx reads it: on the first build, when the
+# chapter changed, and (see setup() below) when a vtolbook/ module changed.
+nb_execution_mode = "force"
+nb_execution_timeout = 300          # seconds per cell, as the tests' --nbval-cell-timeout
+# A cell that raises fails the build; sphinx-build -T (as make book runs it) prints the
+# cell and its traceback.
+nb_execution_raise_on_error = True
+nb_execution_show_tb = True
+nb_execution_in_temp = False        # run in the chapter's folder: notebooks/
+# Whatever kernel a chapter's header names, it runs on this environment's Python.
+nb_kernel_rgx_aliases = {".*": "python3"}
+nb_merge_streams = True             # one block per cell for consecutive prints
+# Markdown that a cell displays (the chapters' tables) is parsed as MyST, i.e. with tables.
+nb_render_markdown_format = "myst"
+
+# The kernels get this environment's defaults, not the builder's personal setup: their
+# Jupyter/IPython/matplotlib configuration folders are fresh ones under _build/ (kept, so
+# matplotlib's font cache is made once), figures go to the inline backend, and the book
+# has full animations (VTOLBOOK_TESTING only shortens them, for the tests).
+# VTOLBOOK_PARAMS passes through: VTOLBOOK_PARAMS=controlbook make book flies the BYU vehicle.
+_KERNEL_HOME = ROOT / "_build" / "kernel-home"
+for _var in ("VTOLBOOK_TESTING", "MPLBACKEND", "JUPYTER_PATH", "JUPYTER_CONFIG_PATH",
+             "JUPYTER_PLATFORM_DIRS", "JUPYTER_PREFER_ENV_PATH", "PYTHONSTARTUP"):
+    os.environ.pop(_var, None)
+for _var, _sub in (("JUPYTER_CONFIG_DIR", "jupyter-config"), ("JUPYTER_DATA_DIR", "jupyter-data"),
+                   ("IPYTHONDIR", "ipython"), ("MPLCONFIGDIR", "matplotlib")):
+    (_KERNEL_HOME / _sub).mkdir(parents=True, exist_ok=True)
+    os.environ[_var] = str(_KERNEL_HOME / _sub)
+
+#: The vehicle the book is built with; a change re-executes every chapter.
+vtolbook_params = os.environ.get("VTOLBOOK_PARAMS", "seed")
+
+# -------------------------------------------------------------------------- HTML
+html_theme = "sphinx_book_theme"
+html_theme_options = {
+    "show_toc_level": 2,          # the page's own contents: sections and subsections
+    "use_download_button": True,  # the chapter's source (the .md) and a print view
+    "use_fullscreen_button": False,
+    "home_page_in_toc": True,
+    "footer_content_items": ["copyright.html"],
+    # No top navbar: the search field is in the sidebar (pydata-sphinx-theme >= 0.17 would
+    # otherwise add a second one in a header bar above the page).
+    "navbar_persistent": [],
+}
+# Light unless the reader picks dark with the theme's button: the figures have white backgrounds.
+html_context = {"default_mode": "light"}
+html_static_path = ["_static"]
+html_css_files = ["vtolbook.css"]
+# Deferred, so that it runs after MathJax has started (see the file).
+html_js_files = [("vtolbook.js", {"defer": "defer"})]
+html_last_updated_fmt = None
+html_show_sourcelink = False
+# Math is typeset by MathJax in the reader's browser (Sphinx's default, loaded from a CDN).
+
+
+#: Said under every slider panel: ipywidgets' embed manager shows the sliders and the figure
+#: drawn when the chapter ran, but with no kernel behind the page moving a slider does nothing.
+WIDGET_NOTE = ("Static page: the figure is the one drawn when the chapter ran; moving the sliders "
+               "redraws nothing here, since no Python runs behind this page. Run the chapter in "
+               "JupyterLab (")
+WIDGET_VIEW = '<script type="application/vnd.jupyter.widget-view+json">'
+
+
+def note_static_widgets(app, doctree, docname):
+    """Put a short note under each widget output (a slider panel)."""
+    from docutils import nodes
+
+    for raw in list(doctree.findall(nodes.raw)):
+        if raw.get("format") == "html" and raw.astext().lstrip().startswith(WIDGET_VIEW):
+            note = nodes.paragraph(classes=["vtolbook-static-note"])
+            note += [nodes.Text(WIDGET_NOTE), nodes.literal(text="make lab"),
+                     nodes.Text(") to use them.")]
+            raw.parent.insert(raw.parent.index(raw) + 1, note)
+
+
+def setup(app):
+    """Re-execute the chapters when the package they import changes, or the vehicle."""
+    app.connect("doctree-resolved", note_static_widgets)
+    app.add_config_value("vtolbook_params", "seed", "env")
+    package = sorted((ROOT / "vtolbook").rglob("*.py"))
+
+    def note_package(app, docname, source):
+        if docname.startswith("notebooks/"):
+            for path in package:
+                app.env.note_dependency(str(path))
+
+    app.connect("source-read", note_package)
+    return {"parallel_read_safe": True, "parallel_write_safe": True}
