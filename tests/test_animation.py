@@ -272,3 +272,12 @@ def test_snapshot_draws_one_vehicle_per_instant(params):
     assert ax.get_xlabel() == "z (m)" and ax.get_ylabel() == "h (m)"
     with pytest.raises(ValueError):
         snapshot(result, [5.0])
+
+
+def test_animation_repaints_its_frame_when_scrolled_into_view(params):
+    """JupyterLab leaves a player rendered off screen blank; the script fixes that."""
+    result = synthetic_result(params, t_final=1.0)
+    html = animate(result, max_frames=3).data
+    image_id = re.search(r'<img id="(_anim_img[0-9a-f]+)"', html).group(1)
+    script = html[html.rindex("<script>"):]
+    assert f'getElementById("{image_id}")' in script and "IntersectionObserver" in script

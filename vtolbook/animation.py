@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Sequence
 from io import BytesIO
 from pathlib import Path
@@ -623,7 +624,34 @@ def animate(
         anim.save(str(path), writer=writer, dpi=fig.dpi,
                   savefig_kwargs={"pil_kwargs": {"compress_level": 1}})
         html = path.read_text()
-    return HTML(html)
+    return HTML(html + _repaint_when_visible(html))
+
+
+# JupyterLab's windowed notebook renders an output that arrives while its cell is off
+# screen (e.g. during "Run All") with a 0x0 frame image that never repaints; re-setting
+# the image's src when the player first scrolls into view makes it paint. Harmless in a
+# static page, where the player is visible anyway.
+_REPAINT_SCRIPT = """<script>
+(function () {
+  var img = document.getElementById("%s");
+  if (!img || !("IntersectionObserver" in window)) { return; }
+  var seen = new IntersectionObserver(function (entries) {
+    entries.forEach(function (entry) {
+      if (entry.isIntersecting) {
+        var src = img.src; img.removeAttribute("src"); img.src = src; seen.disconnect();
+      }
+    });
+  });
+  seen.observe(img.parentElement);
+})();
+</script>
+"""
+
+
+def _repaint_when_visible(html: str) -> str:
+    """Return the script that repaints the player's frame image when it becomes visible."""
+    match = re.search(r'<img id="(_anim_img[0-9a-f]+)"', html)
+    return _REPAINT_SCRIPT % match.group(1) if match else ""
 
 
 def snapshot(
