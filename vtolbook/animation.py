@@ -426,6 +426,14 @@ def _fit_limits(zs, hs, reach: float, box_aspect: float):
     return (z0, z1), (h0, h1)
 
 
+def _style_plane(ax: Axes) -> None:
+    """Equal-aspect (z, h) axes in metres with a light grid."""
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("z (m)")
+    ax.set_ylabel("h (m)")
+    ax.grid(True, alpha=0.3)
+
+
 class _PixelBackground(Artist):
     """A pre-rendered RGBA picture of the whole figure, drawn pixel for pixel (no resampling)."""
 
@@ -556,10 +564,7 @@ def animate(
                              reach + 0.05 * span, box_aspect)
         ax.set_xlim(*zl)
         ax.set_ylim(*hl)
-    ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("z (m)")
-    ax.set_ylabel("h (m)")
-    ax.grid(True, alpha=0.3)
+    _style_plane(ax)
     if title:
         ax.set_title(title)
     if ground is not None:
@@ -744,10 +749,7 @@ def snapshot(
     zl, hl = _fit_limits(pts_z, pts_h, reach, (pos.height * fig_h) / (pos.width * fig_w))
     ax.set_xlim(*zl)
     ax.set_ylim(*hl)
-    ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("z (m)")
-    ax.set_ylabel("h (m)")
-    ax.grid(True, alpha=0.3)
+    _style_plane(ax)
     if scale != 1.0:
         ax.text(0.98, 0.02, f"vehicle drawn {scale:g}x its size", transform=ax.transAxes,
                 ha="right", va="bottom", fontsize=8, color="0.3")
