@@ -6,6 +6,7 @@ eigenvalues of the designed loops.
 """
 
 import math
+import re
 
 import control
 import numpy as np
@@ -15,6 +16,7 @@ from vehicles import ASYMMETRIC, SYMMETRIC
 
 from vtolbook import VTOLParams, models
 from vtolbook.design import (
+    RISE_TIME_FACTOR,
     PDGains,
     SLCGains,
     augment_integrator,
@@ -398,3 +400,233 @@ def test_doctests():
     from vtolbook import design
 
     assert doctest.testmod(design).failed == 0
+
+
+@pytest.mark.parametrize("scale", [0.5, 50.0])
+def test_multiplicities_tolerance_from_both_sides(scale):
+    """observer_gain counts a pole as repeated when copies lie within 1e-9 max(1, max|p|):
+    copies exactly that far apart are one pole, copies 1.5 times that far are two."""
+    from vtolbook.design import _multiplicities
+
+    tol = 1e-9 * max(1.0, scale)
+    near = np.array([-scale, -scale + 1j * tol, -scale - 1j * tol])  # |p| == scale in floats
+    assert np.abs(near).max() == scale
+    values, counts = _multiplicities(near)
+    assert (values, counts) == ([complex(-scale)], [3])
+    assert all(type(v) is complex for v in values)
+    apart = np.array([-scale, -scale - 1.5 * tol, -scale / 2, -scale])
+    values, counts = _multiplicities(apart)
+    assert values == [complex(p) for p in apart[:3]] and counts == [2, 1, 1]
+
+
+def test_one_dimensional_rows_and_columns_read_as_documented():
+    """A 1-D ``B`` is a column, a 1-D ``C``, ``C_r`` or ``K`` a row: the same designs as the
+    2-D inputs they stand for."""
+    A = [[0.0, 1.0], [0.0, 0.0]]
+    B, C = [[0.0], [1.0]], [[1.0, 0.0]]
+    K = bass_gura(A, B, [-1, -2])
+    np.testing.assert_array_equal(bass_gura(A, [0.0, 1.0], [-1, -2]), K)
+    np.testing.assert_array_equal(controllability_matrix(A, [0.0, 1.0]),
+                                  controllability_matrix(A, B))
+    np.testing.assert_array_equal(observability_matrix(A, [1.0, 0.0]),
+                                  observability_matrix(A, C))
+    assert reference_gain(A, [0.0, 1.0], [1.0, 0.0], K.ravel()) == reference_gain(A, B, C, K)
+    np.testing.assert_array_equal(observer_gain(A, [1.0, 0.0], [-3, -4]),
+                                  observer_gain(A, C, [-3, -4]))
+    for got, want in zip(augment_integrator(A, [0.0, 1.0], [1.0, 0.0]),
+                         augment_integrator(A, B, C), strict=True):
+        np.testing.assert_array_equal(got, want)
+
+
+A2, B2 = [[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]]
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: bass_gura("x", B2, [-1, -2]), "A must be a real matrix, got 'x'"),
+    (lambda: bass_gura([[0.0, 1.0], [0.0, "s"]], B2, [-1, -2]),
+     "A must be a real matrix, got [[0.0, 1.0], [0.0, 's']]"),
+    (lambda: bass_gura([0.0, 1.0], B2, [-1, -2]), "A must be a 2-D matrix, got shape (2,)"),
+    (lambda: bass_gura(np.zeros((2, 2, 1)), B2, [-1, -2]),
+     "A must be a 2-D matrix, got shape (2, 2, 1)"),
+    (lambda: bass_gura([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], B2, [-1, -2]),
+     "A must be square, got shape (2, 3)"),
+    (lambda: bass_gura(A2, [[0.0], [np.nan]], [-1, -2]), "B has non-finite entries"),
+    (lambda: bass_gura(A2, [[0.0], [1.0], [2.0]], [-1, -2]),
+     "B has shape (3, 1), expected (2, m)"),
+    (lambda: observer_gain(A2, [[1.0, 0.0, 0.0]], [-1, -2]),
+     "C has shape (1, 3), expected (n, 2)"),
+    (lambda: reference_gain(A2, B2, [[1.0, 0.0]], [[1.0, 1.0, 1.0]]),
+     "K has shape (1, 3), expected (1, 2)"),
+    (lambda: reference_gain(A2, [[0.0, 1.0], [1.0, 0.0]], [[1.0, 0.0]], [[1.0, 1.0]]),
+     "B has shape (2, 2), expected (2, 1)"),
+])
+def test_matrix_errors_name_the_input_and_the_shape(call, message):
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        call()
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: natural_frequency(-1.0), "rise_time must be a positive finite number s, got -1.0"),
+    (lambda: natural_frequency(0), "rise_time must be a positive finite number s, got 0"),
+    (lambda: natural_frequency(True), "rise_time must be a positive finite number s, got True"),
+    (lambda: natural_frequency(math.inf), "rise_time must be a positive finite number s, got inf"),
+    (lambda: natural_frequency("1"), "rise_time must be a positive finite number s, got '1'"),
+    (lambda: second_order_poles(-2, 0.7), "omega_n must be a positive finite number rad/s, got -2"),
+    (lambda: second_order_poles(1.0, 0.0), "zeta must be a positive finite number, got 0.0"),
+    (lambda: successive_loop_closure(VTOLParams.controlbook(), tr_theta=math.nan),
+     "tr_theta must be a positive finite number s, got nan"),
+    (lambda: successive_loop_closure(VTOLParams.controlbook(), zeta_theta=-1),
+     "zeta_theta must be a positive finite number, got -1"),
+    (lambda: pd_gains(control.tf([1.0], [1.0, 0.0, 0.0]), ["a", -1]),
+     "pd_gains: poles must be numbers, got ['a', -1]"),
+    (lambda: pd_gains(control.tf([1.0], [1.0, 0.0, 0.0]), []), "pd_gains: no poles given"),
+    (lambda: pd_gains(control.tf([1.0], [1.0, 0.0, 0.0]), [-1.0, math.nan]),
+     "pd_gains: poles must be finite, got [-1.+0.j nan+0.j]"),
+    (lambda: bass_gura(A2, B2, [-1.0]),
+     "bass_gura: 1 poles given for a system with 2 states; give exactly 2"),
+    (lambda: bass_gura(A2, B2, [-1.0, 0.0]),
+     "bass_gura: pole(s) [0] not in the open left half-plane; every desired pole needs a "
+     "negative real part (a pole at or right of the imaginary axis gives a loop that does "
+     "not settle)"),
+])
+def test_number_and_pole_errors_in_full(call, message):
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        call()
+
+
+def test_positive_numbers_of_every_kind_are_accepted():
+    assert natural_frequency(2) == natural_frequency(np.int64(2)) == RISE_TIME_FACTOR / 2
+    assert natural_frequency(np.float32(0.5)) == RISE_TIME_FACTOR / 0.5  # below 1 too
+    assert type(natural_frequency(np.int64(2))) is float
+
+
+@pytest.mark.parametrize("scale", [0.5, 50.0])
+def test_pole_tolerance_from_both_sides(scale):
+    """A pole's conjugate may be off by 1e-9 max(1, max|p|) (rounding), and a pole whose
+    imaginary part is that small counts as real: half the tolerance passes, 1.5 times it
+    is refused."""
+    tol = 1e-9 * max(1.0, scale)
+    A3 = np.diag([1.0, 1.0], 1)  # triple integrator, controllable from the last state
+    B3 = [[0.0], [0.0], [1.0]]
+    c = complex(-scale / 4, scale / 4)
+    for poles in ([-scale, c, c.conjugate() + 0.5 * tol],
+                  [-scale, -scale / 2 + 0.5j * tol, -scale / 4]):
+        K = bass_gura(A3, B3, poles)
+        assert K.dtype == float
+        want = np.poly(poles).real
+        np.testing.assert_allclose(np.poly(A3 - np.array(B3) @ K), want, rtol=1e-9)
+    with pytest.raises(ValueError, match="no complex-conjugate partner"):
+        bass_gura(A3, B3, [-scale, c, c.conjugate() + 1.5 * tol])
+    with pytest.raises(ValueError, match="no complex-conjugate partner"):
+        bass_gura(A3, B3, [-scale, -scale / 2 + 1.5j * tol, -scale / 4])
+
+
+def _tf_2x1(outputs, inputs):
+    return control.tf([[[1.0]] * inputs] * outputs, [[[1.0, 0.0, 0.0]] * inputs] * outputs)
+
+
+@pytest.mark.parametrize("plant, message", [
+    (_tf_2x1(2, 1), "plant must be single-input single-output, got 2x1"),
+    (_tf_2x1(1, 2), "plant must be single-input single-output, got 1x2"),
+    (control.tf([1.0], [1.0, 0.0, 0.0], 0.1),
+     "plant must be a continuous-time transfer function (dt = 0)"),
+    (np.array([1.0, 2.0]),
+     "plant must be a python-control TransferFunction b0/(s^2 + a1 s + a0), got ndarray"),
+])
+def test_pd_gains_plant_errors_in_full(plant, message):
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        pd_gains(plant, (-1.0, -2.0))
+
+
+@pytest.mark.parametrize("num, den, degrees", [
+    ([1.0, 1.0], [1.0, 0.0, 0.0], (1, 2)),
+    ([0.0, 2.0, 1.0, 1.0], [0.0, 1.0, 0.0, 0.0, 0.0], (2, 3)),  # leading zeros dropped
+])
+def test_pd_gains_names_the_degrees_on_one_line(num, den, degrees):
+    plant = control.tf(num, den)
+    with pytest.raises(ValueError) as info:
+        pd_gains(plant, (-1.0, -2.0))
+    flat = str(plant).replace("\n", " ")
+    assert str(info.value) == (
+        "pd_gains needs a plant b0 / (s^2 + a1 s + a0) with no zeros; this plant has "
+        f"numerator degree {degrees[0]} and denominator degree {degrees[1]} ({flat}).")
+    assert "\n" not in str(info.value)
+
+
+def test_separation_of_one_is_allowed_below_one_refused_in_full():
+    p = VTOLParams.controlbook()
+    g = successive_loop_closure(p, separation=1.0)  # outer loop as fast as the inner one
+    assert math.sqrt(-g.kp_z * p.g) == pytest.approx(natural_frequency(0.8))
+    message = ("separation must be >= 1 (the outer position loop slower than the inner pitch "
+               "loop), got 0.99; successive loop closure assumes the inner loop has settled, "
+               "which needs a separation of 5-10")
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        successive_loop_closure(p, separation=0.99)
+
+
+def _scaled_min_singular_value(M):
+    """The smallest singular value of M with each column scaled to unit length."""
+    return np.linalg.svd(M / np.linalg.norm(M, axis=0), compute_uv=False).min()
+
+
+def test_controllability_rank_tolerance_from_both_sides():
+    """Two first-order lags a relative delta apart, driven by one input, are controllable in
+    exact arithmetic for every delta > 0; numerically the pair counts as uncontrollable when
+    the column-scaled controllability matrix has a singular value below 1e-9 n. Half that
+    is refused, twice that is accepted."""
+    tol = 1e-9 * 2
+    B = [[1.0], [1.0]]
+    for delta, controllable in ((3e-9, False), (1.2e-8, True)):
+        A = np.diag([-1.0, -1.0 - delta])
+        sigma = _scaled_min_singular_value(controllability_matrix(A, B))
+        assert (sigma > 2 * tol) if controllable else (tol / 2 < sigma < tol)
+        if controllable:
+            assert np.all(np.isfinite(bass_gura(A, B, [-2.0, -3.0])))
+        else:
+            with pytest.raises(ValueError, match=r"not controllable.*rank 1, not 2"):
+                bass_gura(A, B, [-2.0, -3.0])
+
+
+def test_a_zero_column_of_the_controllability_matrix_is_rank_deficient():
+    # B moves only the position of a double integrator: A B = 0
+    with pytest.raises(ValueError, match=r"^\(A, B\) is not controllable: its controllability "
+                                         r"matrix has rank 1, not 2, so not every pole can be "
+                                         r"placed$"):
+        bass_gura(A2, [[1.0], [0.0]], [-1.0, -2.0])
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: bass_gura(A2, [[0.0, 1.0], [1.0, 0.0]], [-1.0, -2.0]),
+     "bass_gura is for a single input: B has 2 columns (shape (2, 2)); for several inputs use "
+     "control.place, or design through one input at a time"),
+    (lambda: reference_gain(A2, B2, [[1.0, 0.0]], [[0.0, 1.0]]),
+     "A - B K is singular (a closed-loop pole at s = 0), so the loop has no finite DC gain; "
+     "eigenvalues [0, -1]"),
+    (lambda: reference_gain(A2, B2, [[0.0, 1.0]], [[1.0, 1.0]]),
+     "C_r (A - B K)^-1 B is zero: the input cannot move the output C_r x in steady state, so "
+     "no reference gain exists"),
+    (lambda: reference_gain([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], B2, [[1.0, 0.0]], [[1.0, 1.0]]),
+     "A must be square, got shape (2, 3)"),
+    (lambda: reference_gain(A2, B2, [[1.0, 0.0, 0.0]], [[1.0, 1.0]]),
+     "C_r has shape (1, 3), expected (1, 2)"),
+    (lambda: reference_gain(A2, B2, [[1.0, 0.0], [0.0, 1.0]], [[1.0, 1.0]]),
+     "C_r has shape (2, 2), expected (1, 2)"),
+])
+def test_gain_errors_in_full(call, message):
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        call()
+
+
+def test_reference_gain_zero_dc_tolerance_scales_with_B():
+    """A DC gain below 1e-12 max(1, max|B|) counts as zero: checked just below and above it,
+    for a unit input and a large one (one lag x' = -x + b u, read through a tiny C_r)."""
+    for b in (1.0, 1e3):
+        tol = 1e-12 * max(1.0, b)
+        for factor, zero in ((0.5, True), (1.5, False)):
+            C_r = [[factor * tol / b]]  # dc = C_r (-1)^-1 b = -factor tol
+            if zero:
+                with pytest.raises(ValueError, match="is zero"):
+                    reference_gain([[-1.0]], [[b]], C_r, [[0.0]])
+            else:
+                kr = reference_gain([[-1.0]], [[b]], C_r, [[0.0]])
+                assert kr == pytest.approx(1.0 / (factor * tol), rel=1e-12)
