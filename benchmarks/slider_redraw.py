@@ -15,7 +15,9 @@ Two parts, each comparing against baselines in the same run:
    every panel it makes is recorded, and its first slider is stepped ``--moves`` times.
    Each move is timed as the panel's change callback (draw + render + widget update); the
    same draw is also timed followed by what ``@interact`` would display (the inline
-   backend's tight PNG of the returned figure, or ``show_png``'s ``savefig``).
+   backend's tight PNG of the returned figure, or ``show_png``'s ``savefig``). A panel
+   whose timed moves were not all blits (its ``draw`` touches a static artist, so the
+   figure went stale and was redrawn whole) is flagged ``FULL REDRAWS``.
 
 Goals (issue 9, kernel side, quiet process): <= 10 ms per move for Part I panels
 (chapters 1-6), <= 40 ms for the design panels of Parts II-IV (chapters 7 and later).
@@ -218,10 +220,14 @@ def time_panel(panel: vw.Panel, moves: int) -> dict:
 
     def set_value(v):
         control.value = v
+
+    def counts():
+        renderers = list(panel._images.values())
+        return (sum(r.blits for r in renderers), sum(r.full_draws for r in renderers))
+    blits0, full0 = counts()               # the panel's first draw was a full one
     t_panel = median_ms(set_value, values)
-    renderers = list(panel._images.values())
-    blits = sum(r.blits for r in renderers)
-    full = sum(r.full_draws for r in renderers)
+    blits, full = counts()
+    blits, full = blits - blits0, full - full0
     kwargs = [dict(panel.values(), **{name: v}) for v in values]
     naive = naive_move(panel)
     t_naive = median_ms(naive, kwargs)
@@ -231,7 +237,8 @@ def time_panel(panel: vw.Panel, moves: int) -> dict:
     t_draw = median_ms(draw_only, kwargs)
     control.value = start
     return {"label": control.description, "panel_ms": t_panel, "naive_ms": t_naive,
-            "draw_ms": t_draw, "blit_share": blits / max(1, blits + full)}
+            "draw_ms": t_draw, "full_draws": full,
+            "blit_share": blits / (blits + full) if blits + full else float("nan")}
 
 
 def main() -> int:
@@ -261,6 +268,7 @@ def main() -> int:
     if args.chapters:
         chapters = [c for c in chapters if any(c.name.startswith(s) for s in args.chapters)]
     print(f"\n2. every chapter's panels: one move of the first slider, median of {args.moves}")
+    slow_panels = 0
     print(f"   {'chapter':26s} {'first slider':28s} {'panel':>7s} {'draw':>6s} "
           f"{'blit':>5s} {'interact':>8s} {'ratio':>6s}  goal")
     for chapter in chapters:
@@ -274,12 +282,18 @@ def main() -> int:
             r = time_panel(panel, args.moves)
             ok = r["panel_ms"] <= goal
             failed |= not ok
+            full_redraws = r["full_draws"] > 0
+            slow_panels += full_redraws
             print(f"   {chapter.name[:26]:26s} {r['label'][:28]:28s} {r['panel_ms']:6.1f}  "
                   f"{r['draw_ms']:5.1f} {100 * r['blit_share']:4.0f}% {r['naive_ms']:8.1f} "
                   f"{r['naive_ms'] / r['panel_ms']:5.1f}x  {'ok' if ok else 'MISSED'} "
-                  f"(<= {goal:g} ms)")
+                  f"(<= {goal:g} ms)" + ("  FULL REDRAWS" if full_redraws else ""))
     print("   panel: the change callback (draw + render + widget update); draw: draw() alone; "
-          "blit: share of moves that only blitted")
+          "blit: share of the timed moves that only blitted")
+    if slow_panels:
+        print(f"   FULL REDRAWS: {slow_panels} panel(s) redrew the whole figure on some moves "
+              "(blit < 100 %): draw() changes a static artist (a limit, a tick, set_color "
+              "on an artist without animated=True, ...), see vtolbook.widgets' docstring")
     return 1 if failed else 0
 
 

@@ -1,4 +1,5 @@
-"""The slider panels' renderer: blitting equals a full draw, stale detection, coalescing."""
+"""The slider panels' renderer: blitting equals a full draw, stale detection, coalescing,
+and the text cache draws the stock pixels."""
 
 import base64
 import io
@@ -10,7 +11,17 @@ import pytest
 from matplotlib.figure import Figure
 from PIL import Image as PILImage
 
-from vtolbook.widgets import FigureImage, Panel, encode_png, panel, show_png, slider
+import vtolbook.widgets as vw
+from vtolbook.widgets import (
+    FigureImage,
+    Panel,
+    TextCache,
+    encode_png,
+    fast_text_supported,
+    panel,
+    show_png,
+    slider,
+)
 
 T = np.linspace(0.0, 10.0, 400)
 
@@ -271,3 +282,149 @@ def test_transparent_figure_keeps_alpha():
     fig.subplots().plot([0, 1], [0, 1], animated=True)
     img = PILImage.open(io.BytesIO(FigureImage(fig).render()))
     assert img.mode == "RGBA"
+
+
+# ------------------------------------------------------------------------ the text cache
+
+needs_fast_text = pytest.mark.skipif(not fast_text_supported(),
+                                     reason="the text cache needs matplotlib 3.11")
+
+
+def text_figure():
+    """Texts of every kind the panels draw: plain, mathtext with a rule, rotated, not
+    antialiased, translucent, clipped, a glyph from a fallback font; all animated."""
+    fig = Figure(figsize=(6, 2.5))
+    ax1, ax2 = fig.subplots(1, 2)
+    ax1.set(xlim=(0, 1), ylim=(0, 1), xlabel=r"$\ddot h$ (m/s²)", title="static title")
+    ax2.set(xlim=(0, 1), ylim=(0, 1))
+    texts = [ax1.set_title("", animated=True, loc="right"),
+             ax1.text(0.05, 0.6, "", animated=True),
+             ax1.text(0.5, 0.3, "", rotation=30, color="tab:red", animated=True),
+             ax2.text(0.1, 0.5, "", antialiased=False, fontsize=9, animated=True),
+             ax2.text(0.2, 0.8, "", alpha=0.5, fontsize=14, animated=True),
+             ax2.text(0.8, 0.1, "", clip_on=True, fontsize=20, animated=True)]
+    return fig, texts
+
+
+def set_texts(texts, k):
+    v = 0.37 * k - 1.2
+    strings = [f"pitch at 3 s: {v:+.2f}° μ", rf"$f_{{max}}$ = {v:.3g} N, $\frac{{a}}{{b}}$",
+               f"tilt {v:.1f}", f"K = {v:.3f} J", f"{v:.0f} %", f"clip {v:.1f}"]
+    for text, s in zip(texts, strings, strict=True):
+        text.set_text(s)
+    texts[1].set_y(0.6 + 0.013 * k)        # a text that moves by a fraction of a pixel
+
+
+@needs_fast_text
+def test_text_cache_draws_the_stock_pixels():
+    cache = TextCache()
+    fig_a, texts_a = text_figure()
+    fig_b, texts_b = text_figure()
+    fast, stock = FigureImage(fig_a, text_cache=cache), FigureImage(fig_b, text_cache=None)
+    for k in (0, 1, 0, 2, 2):              # new strings, a repeat, an unchanged move
+        set_texts(texts_a, k)
+        set_texts(texts_b, k)
+        fast.draw()
+        stock.draw()
+        assert np.array_equal(fast.rgba(), stock.rgba()), f"move {k}"
+    assert (fast.full_draws, fast.blits) == (1, 4)
+    assert cache.hits >= 6 and cache.misses >= 18   # the repeats came from the cache
+    # the stock image really has the texts: without them it differs
+    set_texts(texts_b, 1)
+    stock.draw()
+    assert not np.array_equal(fast.rgba(), stock.rgba())
+
+
+@needs_fast_text
+def test_cached_text_follows_changes_of_string_colour_and_position():
+    cache = TextCache()
+    fig, texts = text_figure()
+    img = FigureImage(fig, text_cache=cache)
+    ref_fig, ref_texts = text_figure()
+    ref = FigureImage(ref_fig, text_cache=None)
+
+    def same(change):
+        for t in (texts, ref_texts):
+            change(t)
+        img.draw()
+        ref.draw()
+        return np.array_equal(img.rgba(), ref.rgba())
+    assert same(lambda t: set_texts(t, 3))
+    before = img.rgba()
+    assert same(lambda t: t[0].set_text("a new string"))
+    assert not np.array_equal(before, img.rgba())
+    assert same(lambda t: t[0].set_color("tab:green"))     # colour: not part of the key
+    assert same(lambda t: t[3].set_position((0.3, 0.4)))   # moved by whole pixels and more
+    assert same(lambda t: t[4].set_fontsize(11))
+    assert same(lambda t: t[2].set_rotation(-45))
+
+
+@needs_fast_text
+def test_text_cache_keeps_the_stock_pixels_when_full_and_in_full_draws():
+    cache = TextCache(max_entries=3)       # emptied over and over
+    fig, texts = text_figure()
+    img = FigureImage(fig, text_cache=cache)
+    ref_fig, ref_texts = text_figure()
+    ref = FigureImage(ref_fig, text_cache=None)
+    for k in range(4):
+        set_texts(texts, k)
+        set_texts(ref_texts, k)
+        fig.axes[0].set_xlabel(f"x label {k}")   # a static text: stale, a full draw
+        ref_fig.axes[0].set_xlabel(f"x label {k}")
+        assert img.needs_full_draw()
+        img.draw()
+        ref.draw()
+        assert np.array_equal(img.rgba(), ref.rgba()), f"move {k}"
+    assert img.full_draws == 4 and img.blits == 0
+    assert all(len(level) <= 3 for level in (cache._texts, cache._layouts, cache._glyphs))
+
+
+@needs_fast_text
+def test_text_cache_install_and_uninstall():
+    fig, texts = text_figure()
+    img = FigureImage(fig, text_cache=TextCache())
+    img.draw()
+    renderer = fig.canvas.get_renderer()
+    assert "draw_text" in renderer.__dict__
+    TextCache.uninstall(renderer)
+    assert "draw_text" not in renderer.__dict__
+
+
+def test_text_cache_falls_back_on_another_matplotlib(monkeypatch):
+    monkeypatch.setattr(matplotlib, "__version__", "3.12.0")
+    assert not fast_text_supported()
+    monkeypatch.setattr(vw, "_FAST_TEXT", False)
+    fig, texts = text_figure()
+    set_texts(texts, 1)
+    img = FigureImage(fig)
+    assert img.text_cache is None
+    img.draw()
+    assert "draw_text" not in fig.canvas.get_renderer().__dict__
+    fig_b, texts_b = text_figure()
+    set_texts(texts_b, 1)
+    FigureImage(fig_b, text_cache=None).draw()
+    assert np.array_equal(img.rgba(), np.asarray(fig_b.canvas.buffer_rgba()))
+
+
+def test_text_cache_rejects_bad_input():
+    with pytest.raises(ValueError, match="max_entries"):
+        TextCache(max_entries=0)
+    with pytest.raises(TypeError, match="text_cache"):
+        FigureImage(Figure(), text_cache="yes")
+
+
+def test_merge_runs_keeps_overlapping_glyphs_apart():
+    a = np.array([[0, 9, 9], [0, 9, 0]], dtype=np.uint8)
+    b = np.array([[5, 5], [5, 0]], dtype=np.uint8)
+    blank = np.zeros((2, 2), dtype=np.uint8)
+    # b at (2, 1) shares one pixel with a's box, blank in a: one image
+    runs = vw._merge_runs([(a, 0, 0), (b, 2, 1), (blank, 9, 9)])
+    assert len(runs) == 1
+    image, left, top = runs[0]
+    assert (left, top) == (0, 0)
+    assert image.tolist() == [[0, 9, 9, 0], [0, 9, 5, 5], [0, 0, 5, 0]]
+    # b at (2, 0) covers a's inked pixel (0, 2): two images, in order
+    runs = vw._merge_runs([(a, 0, 0), (b, 2, 0)])
+    assert [(r[1], r[2]) for r in runs] == [(0, 0), (2, 0)]
+    assert runs[0][0].tolist() == a.tolist() and runs[1][0].tolist() == b.tolist()
+    assert vw._merge_runs([(blank, 0, 0)]) == []

@@ -19,10 +19,31 @@ How a move is redrawn (:class:`FigureImage`): the figure's static parts (axes, t
 labels, every artist without ``animated=True``) are rendered once with Agg and kept as a
 background; on a move only the animated artists are drawn over it (blitting) and the pixels
 are encoded as a fast PNG, which replaces the value of an :class:`ipywidgets.Image` in place.
-That costs about 1 ms of drawing plus 2-4 ms of encoding, against 30-40 ms for a full
+That costs about 1 ms of drawing plus 2 ms of encoding, against 30-40 ms for a full
 redraw and ``savefig``. Anything that changes a static part (a limit, a tick, a title that
 is not animated, ``ax.cla()``) marks the figure stale, and the next move redraws the
 background first: always correct, only slower.
+
+Texts are drawn through :data:`TEXT_CACHE` (:class:`TextCache`): the same pixels as
+matplotlib's own Agg path, but a text drawn before costs one blend, and a new string
+renders only the glyphs not met before. What a new string still costs is matplotlib's
+layout of it (twice: to measure it and to draw it), about 25 µs per character on a quiet
+machine, and a mathtext string (``$...$``) is parsed anew, about 2-3 ms.
+
+What makes a panel slow, and the cure:
+
+* **long animated texts**, a new string on every move (a 50-character title with a
+  number in it costs 1-2 ms, with ``$...$`` in it several): keep the words in a static
+  text (a title without ``animated=True``, an axis label) and animate only the number;
+  keep mathtext out of animated texts;
+* **changing a static artist** in ``draw``, e.g. ``set_color`` or ``set_text`` on an
+  artist made without ``animated=True``, a limit, a tick: every move is then a full
+  redraw (30-160 ms). Create what changes with ``animated=True``;
+* **many animated artists**: each costs its Agg draw; a curve of a few hundred points
+  costs about 0.1 ms, a text as above.
+
+``benchmarks/slider_redraw.py`` times every chapter's panels and flags those whose moves
+were full redraws.
 
 The older form still works: a ``draw`` that updates a figure and calls :func:`show_png`
 (or plots with pyplot, or displays something else) is shown in the same panel; a
@@ -42,7 +63,9 @@ shows its first figure: the panel's display carries a PNG beside the widget view
 from __future__ import annotations
 
 import base64
+import inspect
 import io
+import math
 import struct
 import traceback
 import zlib
@@ -50,14 +73,16 @@ from collections.abc import Callable
 from contextlib import contextmanager
 
 import ipywidgets as widgets
+import matplotlib
 import numpy as np
 from IPython.display import Image, display
 from matplotlib.artist import Artist
-from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.backends.backend_agg import FigureCanvasAgg, get_hinting_flag
 from matplotlib.figure import Figure, SubFigure
 from PIL import Image as PILImage
 
-__all__ = ["slider", "int_slider", "panel", "Panel", "FigureImage", "encode_png", "show_png"]
+__all__ = ["slider", "int_slider", "panel", "Panel", "FigureImage", "TextCache", "TEXT_CACHE",
+           "fast_text_supported", "encode_png", "show_png"]
 
 #: Resolution of the panels' images (dots per inch); show_png's default as well.
 PANEL_DPI = 80
@@ -97,6 +122,237 @@ def int_slider(description: str, value: int, min: int, max: int, step: int = 1,
 
 
 # ----------------------------------------------------------------------------- rendering
+def fast_text_supported() -> bool:
+    """Tell whether this matplotlib has the Agg internals :class:`TextCache` relies on.
+
+    The cache replaces ``RendererAgg.draw_text`` on one renderer and records what the stock
+    method hands to the private ``RendererAgg._draw_text_glyphs_and_boxes``; both, and the
+    glyph calls it makes (``FT2Font._set_transform``, ``FT2Font._render_glyph``), are those of
+    matplotlib 3.11. On any other version the stock path is used.
+    """
+    from matplotlib.backends.backend_agg import RendererAgg
+    from matplotlib.ft2font import FT2Font
+
+    try:
+        version = tuple(int(part) for part in matplotlib.__version__.split(".")[:2])
+    except ValueError:
+        return False
+    method = getattr(RendererAgg, "_draw_text_glyphs_and_boxes", None)
+    if version != (3, 11) or method is None:
+        return False
+    if list(inspect.signature(method).parameters) != ["self", "gc", "x", "y", "angle",
+                                                      "glyphs", "boxes"]:
+        return False
+    return all(hasattr(FT2Font, name) for name in ("_set_transform", "_render_glyph",
+                                                   "set_size"))
+
+
+def _merge_runs(pieces):
+    """Paste glyph bitmaps ``(buffer, left, top)`` into as few images as stay exact.
+
+    Agg blends each ``draw_text_image`` separately, so two glyphs whose inked pixels overlap
+    must stay in separate images (drawn in their order); glyphs that only share blank
+    pixels are pasted into one image, which Agg blends to the same pixels in one call.
+    Returns ``[(image, left, top)]`` in drawing order (``top``: row, counted downwards).
+    """
+    pieces = [p for p in pieces if p[0].size and p[0].any()]  # spaces: nothing to blend
+    if not pieces:
+        return []
+    x0 = min(left for _, left, _ in pieces)
+    y0 = min(top for _, _, top in pieces)
+    x1 = max(left + b.shape[1] for b, left, _ in pieces)
+    y1 = max(top + b.shape[0] for b, _, top in pieces)
+    runs = []
+    image = np.zeros((y1 - y0, x1 - x0), dtype=np.uint8)
+    used = [x1, y1, x0, y0]  # the inked box of the current image
+
+    def flush():
+        if used[0] < used[2]:
+            runs.append((image[used[1] - y0:used[3] - y0, used[0] - x0:used[2] - x0].copy(),
+                         used[0], used[1]))
+
+    for b, left, top in pieces:
+        rows = slice(top - y0, top - y0 + b.shape[0])
+        cols = slice(left - x0, left - x0 + b.shape[1])
+        view = image[rows, cols]
+        if np.any((view != 0) & (b != 0)):  # inked pixels of an earlier glyph: a new image
+            flush()
+            image = np.zeros_like(image)
+            used[:] = [x1, y1, x0, y0]
+            view = image[rows, cols]
+        np.maximum(view, b, out=view)
+        used[:] = [min(used[0], left), min(used[1], top), max(used[2], left + b.shape[1]),
+                   max(used[3], top + b.shape[0])]
+    flush()
+    return runs
+
+
+class TextCache:
+    """Cache what Agg renders for text, so that an unchanged text costs one blend.
+
+    Installed on a ``RendererAgg`` (:meth:`install`), it answers the renderer's
+    ``draw_text`` at three levels, each keyed on everything the stock rendering depends on:
+
+    * **texts**: the string, its font properties, angle, position, antialiasing and the
+      renderer's dpi and height give the finished bitmaps (one per run of glyphs whose inked
+      pixels do not overlap), blended with the text's current colour and clip;
+    * **layouts**: the same without the position give the glyphs (font, size, index, offset)
+      and rule boxes that the stock ``draw_text`` (or mathtext) laid out, so a text that
+      only moved is not laid out again;
+    * **glyphs**: font, size, glyph index, transform and the glyph origin's fraction of a
+      pixel (1/64) give the FreeType bitmap, so a new string renders only glyphs not seen at
+      that sub-pixel offset before.
+
+    The pixels are those of the stock path: FreeType renders a glyph translated by a whole
+    number of pixels as the same bitmap shifted, and glyphs are pasted into one image only
+    where their inked pixels do not overlap (see ``tests/test_widgets.py``, which compares
+    both paths pixel for pixel). TeX text (``usetex``) takes the stock path.
+
+    Parameters
+    ----------
+    max_entries : int, optional
+        Each level is emptied when it holds more entries than this.
+
+    Attributes
+    ----------
+    hits, misses : int
+        Texts drawn from the first level, and texts that were laid out or rendered.
+    """
+
+    def __init__(self, max_entries: int = 4096):
+        if max_entries < 1:
+            raise ValueError(f"max_entries must be >= 1, got {max_entries}")
+        self.max_entries = max_entries
+        self._texts: dict = {}
+        self._layouts: dict = {}
+        self._glyphs: dict = {}
+        self.hits = 0
+        self.misses = 0
+
+    def clear(self) -> None:
+        """Forget every cached text, layout and glyph."""
+        self._texts.clear()
+        self._layouts.clear()
+        self._glyphs.clear()
+
+    def install(self, renderer) -> None:
+        """Make ``renderer`` (a ``RendererAgg``) draw its texts through this cache."""
+        if renderer.__dict__.get("_vtolbook_text_cache") is self:
+            return
+        stock = type(renderer).draw_text.__get__(renderer)
+        cache = self
+
+        def draw_text(gc, x, y, s, prop, angle, ismath=False, mtext=None):
+            cache.draw_text(renderer, stock, gc, x, y, s, prop, angle, ismath, mtext)
+        renderer.draw_text = draw_text
+        renderer._vtolbook_text_cache = self
+
+    @staticmethod
+    def uninstall(renderer) -> None:
+        """Give ``renderer`` its stock ``draw_text`` back."""
+        renderer.__dict__.pop("draw_text", None)
+        renderer.__dict__.pop("_vtolbook_text_cache", None)
+
+    def _store(self, level: dict, key, value):
+        if len(level) >= self.max_entries:
+            level.clear()
+        level[key] = value
+        return value
+
+    def draw_text(self, renderer, stock, gc, x, y, s, prop, angle, ismath, mtext) -> None:
+        """Draw a text as ``stock`` (the renderer's own ``draw_text``) would, from the cache."""
+        if ismath == "TeX":
+            return stock(gc, x, y, s, prop, angle, ismath=ismath, mtext=mtext)
+        features = mtext.get_fontfeatures() if mtext is not None else None
+        language = mtext.get_language() if mtext is not None else None
+        antialiased = bool(gc.get_antialiased())
+        layout_key = (s, bool(ismath), type(prop), tuple(prop.__dict__.items()), float(angle),
+                      renderer.dpi, antialiased, get_hinting_flag(),
+                      matplotlib.rcParams["mathtext.default"],
+                      None if features is None else tuple(features),
+                      language if language is None or isinstance(language, str)
+                      else tuple(language))
+        text_key = (layout_key, float(x), float(y), renderer.height)
+        runs = self._texts.get(text_key)
+        if runs is None:
+            self.misses += 1
+            ops = self._layouts.get(layout_key)
+            if ops is None:
+                ops = self._layout(renderer, stock, gc, x, y, s, prop, angle, ismath, mtext)
+                if ops is None:
+                    return  # drawn the stock way (not the calls this cache knows)
+                self._store(self._layouts, layout_key, ops)
+            runs = self._store(self._texts, text_key,
+                               [self._render(renderer, x + dx, y + dy, op_angle, glyphs,
+                                             antialiased) + (boxes,)
+                                for dx, dy, op_angle, glyphs, boxes in ops])
+        else:
+            self.hits += 1
+        from matplotlib.backends.backend_agg import RendererAgg
+        for images, (bx, by, box_angle), boxes in runs:
+            for image, left, top in images:
+                renderer._renderer.draw_text_image(image, left, top + image.shape[0], 0, gc)
+            if boxes:  # mathtext's rules (fraction bars): drawn by the stock code
+                RendererAgg._draw_text_glyphs_and_boxes(renderer, gc, bx, by, box_angle,
+                                                        (), boxes)
+
+    @staticmethod
+    def _layout(renderer, stock, gc, x, y, s, prop, angle, ismath, mtext):
+        # Let the stock draw_text lay the text out, and record the glyphs it would render.
+        calls = []
+
+        def record(gc_, x_, y_, angle_, glyphs, boxes):
+            calls.append((x_ - x, y_ - y, angle_, tuple(glyphs), tuple(boxes)))
+        renderer._draw_text_glyphs_and_boxes = record
+        try:
+            stock(gc, x, y, s, prop, angle, ismath=ismath, mtext=mtext)
+        finally:
+            del renderer._draw_text_glyphs_and_boxes
+        if not calls:  # this draw_text did not go through the glyph method: stock again
+            stock(gc, x, y, s, prop, angle, ismath=ismath, mtext=mtext)
+            return None
+        return tuple(calls)
+
+    def _render(self, renderer, x, y, angle, glyphs, antialiased):
+        # The glyph loop of RendererAgg._draw_text_glyphs_and_boxes (matplotlib 3.11), with
+        # FreeType's bitmaps cached by sub-pixel origin; returns (runs, box origin).
+        from matplotlib.ft2font import RenderMode
+
+        cos = math.cos(math.radians(angle))
+        sin = math.sin(math.radians(angle))
+        load_flags = get_hinting_flag()
+        mode = RenderMode.NORMAL if antialiased else RenderMode.MONO
+        height = renderer.height
+        pieces = []
+        for font, size, glyph_index, slant, extend, dx, dy in glyphs:
+            px = round(0x40 * (x + dx * cos - dy * sin))
+            py = round(0x40 * (height - y + dx * sin + dy * cos))  # FreeType's y is upwards
+            key = (font, size, renderer.dpi, glyph_index, slant, extend, angle,
+                   px & 63, py & 63, load_flags, antialiased)
+            glyph = self._glyphs.get(key)
+            if glyph is None:
+                font.set_size(size, renderer.dpi)
+                font._set_transform(
+                    (0x10000 * np.array([[cos, -sin], [sin, cos]])
+                     @ [[extend, extend * slant], [0, 1]]).round().astype(int),
+                    [px & 63, py & 63])
+                bitmap = font._render_glyph(glyph_index, load_flags, mode)
+                buffer = np.array(bitmap.buffer, dtype=np.uint8, copy=True)
+                if not antialiased:
+                    buffer *= 0xff
+                glyph = self._store(self._glyphs, key, (buffer, bitmap.left, bitmap.top))
+            buffer, left, top = glyph
+            # whole pixels of the origin shift the bitmap; the top row counts downwards
+            pieces.append((buffer, left + (px >> 6), int(height) - (top + (py >> 6))))
+        return _merge_runs(pieces), (x, y, angle)
+
+
+#: The text cache every :class:`FigureImage` draws through (see :class:`TextCache`).
+TEXT_CACHE = TextCache()
+#: Whether this matplotlib has what :class:`TextCache` relies on (matplotlib 3.11).
+_FAST_TEXT = fast_text_supported()
+
+
 
 def _has_animated_ancestor(artist: Artist, fig: Figure) -> bool:
     # An animated Axes (or subfigure) is blitted whole, its children with it.
@@ -131,6 +387,11 @@ class FigureImage:
     fmt : {"png", "jpeg"}, optional
         Image format. PNG (the default) is lossless (see :func:`encode_png`); JPEG is
         cheaper to encode but blurs thin lines.
+    text_cache : TextCache or None, optional
+        Draw the figure's texts through this cache (by default the shared
+        :data:`TEXT_CACHE`): the same pixels as the stock Agg path, about ten times cheaper
+        for a text drawn before. None, or a matplotlib other than 3.11
+        (:func:`fast_text_supported`), draws them the stock way.
 
     Attributes
     ----------
@@ -138,7 +399,8 @@ class FigureImage:
         How many renders redrew the whole figure, and how many only blitted.
     """
 
-    def __init__(self, fig: Figure, dpi: float = PANEL_DPI, fmt: str = "png"):
+    def __init__(self, fig: Figure, dpi: float = PANEL_DPI, fmt: str = "png",
+                 text_cache: TextCache | None | str = "shared"):
         if not isinstance(fig, Figure):
             raise TypeError("FigureImage needs a matplotlib.figure.Figure, "
                             f"got {type(fig).__name__}")
@@ -146,8 +408,14 @@ class FigureImage:
             raise ValueError(f"fmt must be 'png' or 'jpeg', got {fmt!r}")
         if not dpi > 0:
             raise ValueError(f"dpi must be > 0, got {dpi}")
+        if isinstance(text_cache, str) and text_cache == "shared":
+            text_cache = TEXT_CACHE
+        if text_cache is not None and not isinstance(text_cache, TextCache):
+            raise TypeError("text_cache must be a TextCache or None, "
+                            f"got {type(text_cache).__name__}")
         self.fig = fig
         self.fmt = fmt
+        self.text_cache = text_cache if _FAST_TEXT else None
         if not isinstance(fig.canvas, FigureCanvasAgg):
             FigureCanvasAgg(fig)
         if fig.dpi != dpi:
@@ -189,6 +457,9 @@ class FigureImage:
     def draw(self) -> None:
         """Bring the canvas's pixels up to date (background if stale, then the animated artists)."""
         fig = self.fig
+        renderer = fig.canvas.get_renderer()  # the one canvas.draw() will use
+        if self.text_cache is not None:
+            self.text_cache.install(renderer)
         if self.needs_full_draw():
             self._draw_background()
         else:
@@ -231,7 +502,8 @@ def encode_png(pixels: np.ndarray, alpha: bool = False, level: int = 1) -> bytes
 
     Every row is stored unfiltered and the data is deflated at zlib ``level``: for a
     figure's flat colours that is as small as Pillow's adaptive filtering within a few kB,
-    at a fraction of its time (about 3 ms against 15 ms for an 800 x 256 image).
+    at a fraction of its time (about 2 ms against 15 ms for a 720 x 256 image, most of it
+    zlib's; PNG's "up" filter or zlib's RLE strategy were measured no faster).
 
     Parameters
     ----------
@@ -249,8 +521,13 @@ def encode_png(pixels: np.ndarray, alpha: bool = False, level: int = 1) -> bytes
                          f"{pixels.shape} of {pixels.dtype}")
     height, width, _ = pixels.shape
     channels = 4 if alpha else 3
-    rows = np.zeros((height, 1 + channels * width), dtype=np.uint8)  # filter byte 0: none
-    rows[:, 1:].reshape(height, width, channels)[...] = pixels[:, :, :channels]
+    rows = np.empty((height, 1 + channels * width), dtype=np.uint8)
+    rows[:, 0] = 0  # filter byte 0: none
+    # one channel at a time: numpy copies a strided plane about six times faster than the
+    # (height, width, 3) block (0.2 ms against 1.3 ms for 720 x 256)
+    view = rows[:, 1:].reshape(height, width, channels)
+    for channel in range(channels):
+        view[:, :, channel] = pixels[:, :, channel]
     header = struct.pack(">IIBBBBB", width, height, 8, 6 if alpha else 2, 0, 0, 0)
     return b"".join([b"\x89PNG\r\n\x1a\n", _png_chunk(b"IHDR", header),
                      _png_chunk(b"IDAT", zlib.compress(rows.data, level)),
