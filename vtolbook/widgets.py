@@ -28,7 +28,7 @@ Texts are drawn through :data:`TEXT_CACHE` (:class:`TextCache`): the same pixels
 matplotlib's own Agg path, but a text drawn before costs one blend, and a new string
 renders only the glyphs not met before. What a new string still costs is matplotlib's
 layout of it (twice: to measure it and to draw it), about 25 µs per character on a quiet
-machine, and a mathtext string (``$...$``) is parsed anew, about 2-3 ms.
+machine, and a mathtext string (``$...$``) is parsed anew, several ms.
 
 What makes a panel slow, and the cure:
 
