@@ -105,7 +105,7 @@ def measure_notebook(browser, server, name: str, presses: int, hold: bool) -> di
         lab.open_notebook(page, server, name)
         run_s = lab.run_all(page)
         errors = lab.error_outputs(page)
-        n_panels = lab.panel_roots(page)
+        n_panels = lab.panel_roots(page, at_least=1)  # every notebook measured has one
         labels = page.evaluate("""() => window.__vb.roots().map(r => {
             const l = r.querySelector('.widget-label'); return l ? l.textContent : '?'; })""")
         panels = []

@@ -333,10 +333,22 @@ _TIMER_JS = """() => {
 }"""
 
 
-def panel_roots(page) -> int:
-    """Number of slider panels on the page (vtolbook panels or ``interact`` boxes)."""
+def panel_roots(page, at_least: int = 0, timeout_s: float = 120.0) -> int:
+    """Number of slider panels on the page (vtolbook panels or ``interact`` boxes).
+
+    With ``at_least``, first wait up to ``timeout_s`` until that many are on the page: the
+    widget manager draws a panel after the kernel went idle (seconds later on a loaded
+    machine), and raises ``TimeoutError`` saying how many there were if they do not come.
+    """
     page.evaluate(_TIMER_JS)
-    return page.evaluate("() => window.__vb.roots().length")
+    count = "() => window.__vb.roots().length"
+    deadline = time.monotonic() + timeout_s
+    while (n := page.evaluate(count)) < at_least:
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{n} slider panel(s) on the page after {timeout_s:g} s; "
+                               f"expected at least {at_least} (the widgets did not render)")
+        time.sleep(0.2)
+    return n
 
 
 def focus_slider(page, panel: int, slider: int = 0) -> str:

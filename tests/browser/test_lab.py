@@ -74,7 +74,7 @@ def test_in_the_report_callouts_render_as_boxes(chapter):
 
 def test_slider_key_press_changes_the_figure(chapter):
     page = chapter["page"]
-    assert labdriver.panel_roots(page) >= 1
+    assert labdriver.panel_roots(page, at_least=1) >= 1
     before = page.evaluate("() => window.__vb.image(window.__vb.roots()[0]).src")
     value = labdriver.slider_value(page, 0)
     latencies = labdriver.press_latencies(page, 0, presses=5, pause_s=0.2)
@@ -104,7 +104,7 @@ def run_new_cell(page, source: str, timeout_s: float = 60.0) -> None:
             return app.commands.execute('notebook:run-cell'); }); }""", source)
     page.wait_for_function("""() => { const c = window.jupyterapp.shell.currentWidget.content;
         const cell = c.widgets[c.widgets.length - 1];
-        return cell.model.executionCount !== null
+        return cell.model.executionCount !== null && cell.promptNode
                && !cell.promptNode.textContent.includes('*'); }""",
                            timeout=timeout_s * 1000, polling=200)
 
@@ -121,9 +121,10 @@ def test_held_key_does_not_queue_a_backlog(chapter):
     # about one redraw per round trip and shows the final value within a few redraws.
     page, log = chapter["page"], chapter["log"]
     source = SLOW_PANEL.read_text().split("```{code-cell} ipython3\n", 1)[1].split("```")[0]
+    panels = labdriver.panel_roots(page, at_least=1)
     run_new_cell(page, source)
     assert labdriver.error_outputs(page) == []
-    last = labdriver.panel_roots(page) - 1
+    last = labdriver.panel_roots(page, at_least=panels + 1) - 1
     start = labdriver.slider_value(page, last)
     held = labdriver.hold_key(page, last, hold_s=2.0, rate_hz=30.0, settle_s=2.0)
     end = labdriver.slider_value(page, last)
