@@ -428,3 +428,27 @@ def test_merge_runs_keeps_overlapping_glyphs_apart():
     assert [(r[1], r[2]) for r in runs] == [(0, 0), (2, 0)]
     assert runs[0][0].tolist() == a.tolist() and runs[1][0].tolist() == b.tolist()
     assert vw._merge_runs([(blank, 0, 0)]) == []
+
+
+@needs_fast_text
+@pytest.mark.filterwarnings("ignore:Glyph .* missing from font")
+@pytest.mark.parametrize("props", [dict(size=12), dict(size=8.5, weight="bold"),
+                                   dict(size=14.4, style="italic"),
+                                   dict(size=10, family="monospace")])
+def test_text_metrics_equal_the_stock_metrics(props):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.font_manager import FontProperties
+
+    fig = Figure(dpi=80)
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    stock = renderer.get_text_width_height_descent
+    cache = TextCache()
+    prop = FontProperties(**props)
+    ascii_ = [chr(c) for c in range(32, 127)]
+    strings = ([a + b for a in ascii_ for b in "AVTWaoy.,1 "]   # kerning pairs and more
+               + ["pitch (dotted: pulse ends); at 3 s: -177° x", "−μ/M = 0.123 1/s",
+                  "θ₀ error 1.2e-03 deg", "ΔK = 3 J; ² ³ ≤ ≥ → ±", "ffi fl", " ", "x\ty",
+                  "emoji \U0001F600 missing", "עברית", "e\u0301"])
+    for s in strings:
+        assert cache.text_metrics(renderer, stock, s, prop, False) == stock(s, prop, False), s
+    assert vw._plain_script("tilt 1°: θ₀ −μ/M ≤ 2") and not vw._plain_script("e\u0301")

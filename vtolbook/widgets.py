@@ -175,7 +175,7 @@ def _merge_runs(pieces):
         rows = slice(top - y0, top - y0 + b.shape[0])
         cols = slice(left - x0, left - x0 + b.shape[1])
         view = image[rows, cols]
-        if np.any((view != 0) & (b != 0)):  # inked pixels of an earlier glyph: a new image
+        if view.any() and np.any((view != 0) & (b != 0)):  # inked by an earlier glyph
             flush()
             image = np.zeros_like(image)
             used[:] = [x1, y1, x0, y0]
@@ -185,6 +185,14 @@ def _merge_runs(pieces):
                    max(used[3], top + b.shape[0])]
     flush()
     return runs
+
+
+def _plain_script(s: str) -> bool:
+    # Characters laid out left to right, one glyph each, no combining marks: Latin, Greek,
+    # Cyrillic, and the punctuation, super/subscripts, arrows and maths symbols blocks.
+    # (not the bidirectional controls U+200B-200F, 2028-202F, 2060-206F)
+    return all(c < "\u0300" or "\u0370" <= c < "\u0590" or "\u2010" <= c < "\u2028"
+               or "\u2030" <= c < "\u2060" or "\u2070" <= c < "\u2300" for c in s)
 
 
 class TextCache:
@@ -226,6 +234,8 @@ class TextCache:
         self._texts: dict = {}
         self._layouts: dict = {}
         self._glyphs: dict = {}
+        self._shaped: dict = {}
+        self._extents: dict = {}
         self.hits = 0
         self.misses = 0
 
@@ -234,6 +244,8 @@ class TextCache:
         self._texts.clear()
         self._layouts.clear()
         self._glyphs.clear()
+        self._shaped.clear()
+        self._extents.clear()
 
     def install(self, renderer) -> None:
         """Make ``renderer`` (a ``RendererAgg``) draw its texts through this cache."""
@@ -242,15 +254,22 @@ class TextCache:
         stock = type(renderer).draw_text.__get__(renderer)
         cache = self
 
+        stock_metrics = type(renderer).get_text_width_height_descent.__get__(renderer)
+
         def draw_text(gc, x, y, s, prop, angle, ismath=False, mtext=None):
             cache.draw_text(renderer, stock, gc, x, y, s, prop, angle, ismath, mtext)
+
+        def get_text_width_height_descent(s, prop, ismath):
+            return cache.text_metrics(renderer, stock_metrics, s, prop, ismath)
         renderer.draw_text = draw_text
+        renderer.get_text_width_height_descent = get_text_width_height_descent
         renderer._vtolbook_text_cache = self
 
     @staticmethod
     def uninstall(renderer) -> None:
-        """Give ``renderer`` its stock ``draw_text`` back."""
+        """Give ``renderer`` its stock ``draw_text`` and text metrics back."""
         renderer.__dict__.pop("draw_text", None)
+        renderer.__dict__.pop("get_text_width_height_descent", None)
         renderer.__dict__.pop("_vtolbook_text_cache", None)
 
     def _store(self, level: dict, key, value):
@@ -277,6 +296,13 @@ class TextCache:
         if runs is None:
             self.misses += 1
             ops = self._layouts.get(layout_key)
+            if ops is None and not ismath and features is None and language is None:
+                # what the stock draw_text of matplotlib 3.11 renders, from the shaping
+                # that measured the text
+                shaped = self._shape(renderer, s, prop)
+                ops = ((0.0, 0.0, angle, tuple(
+                    (item.ft_object, shaped[1], item.glyph_index, 0, 1, item.x, item.y)
+                    for item in shaped[2]), ()),)
             if ops is None:
                 ops = self._layout(renderer, stock, gc, x, y, s, prop, angle, ismath, mtext)
                 if ops is None:
@@ -295,6 +321,54 @@ class TextCache:
             if boxes:  # mathtext's rules (fraction bars): drawn by the stock code
                 RendererAgg._draw_text_glyphs_and_boxes(renderer, gc, bx, by, box_angle,
                                                         (), boxes)
+
+    def _shape(self, renderer, s, prop):
+        # The font, size and raqm layout of a plain string, as RendererAgg.draw_text (and
+        # the metrics below) compute them, kept for the next call with the same string.
+        key = (s, type(prop), tuple(prop.__dict__.items()), renderer.dpi, get_hinting_flag())
+        shaped = self._shaped.get(key)
+        if shaped is None:
+            font = renderer._prepare_font(prop)
+            shaped = (font, prop.get_size_in_points(),
+                      tuple(font._layout(s, flags=get_hinting_flag())))
+            if len(self._shaped) >= 64:
+                self._shaped.clear()
+            self._shaped[key] = shaped
+        return shaped
+
+    def text_metrics(self, renderer, stock, s, prop, ismath):
+        """Return a text's width, height and descent (pixels), as ``stock`` computes them.
+
+        ``stock`` is the renderer's own ``get_text_width_height_descent``.
+
+        For a plain string in a left-to-right script the metrics are taken from the same
+        raqm layout that draws the text (matplotlib lays it out once to measure it and again
+        to draw it): the width is the pen's advance, height and descent come from the
+        glyphs' vertical extents, as ``FT2Font.set_text`` computes them. Mathtext, TeX,
+        strings with a missing glyph, a vertical offset or another script take the stock
+        path.
+        """
+        if ismath or not s or not _plain_script(s):
+            return stock(s, prop, ismath)
+        font, size, items = self._shape(renderer, s, prop)
+        load_flags = get_hinting_flag()
+        y_min, y_max = 32000, -32000  # 26.6 fixed point, as FreeType's bbox
+        advance = 0.0
+        for item in items:
+            if item.glyph_index == 0 or item.y != 0:
+                return stock(s, prop, ismath)  # a missing glyph (set_text skips it), a mark
+            key = (item.ft_object, size, renderer.dpi, item.glyph_index, load_flags)
+            extent = self._extents.get(key)
+            if extent is None:
+                font.set_size(size, renderer.dpi)  # the fallback fonts' sizes with it
+                glyph = item.ft_object.load_glyph(item.glyph_index, load_flags)
+                extent = (glyph.bbox[1], glyph.bbox[3], glyph.horiAdvance)
+                self._store(self._extents, key, extent)
+            y_min, y_max = min(y_min, extent[0]), max(y_max, extent[1])
+            advance = item.x + extent[2] / 64
+        if y_min > y_max:
+            y_min = y_max = 0
+        return advance, (y_max - y_min) / 64, -y_min / 64
 
     @staticmethod
     def _layout(renderer, stock, gc, x, y, s, prop, angle, ismath, mtext):
