@@ -88,22 +88,22 @@ def test_divergence_check_catches_nan_and_inf_from_the_plant(monkeypatch, bad, w
     p = VTOLParams.controlbook()
     hover = constant(p.hover_rotor_forces)
     clean = simulate(p, hover, 0.03, x0=MANOEUVRE_X0)  # the samples before it goes bad
-    real_stage = dynamics._stage_accelerations  # simulate's plant, built once per run
+    real_stepper = dynamics._rk4_stepper  # simulate's plant, built once per run
     calls = []
 
-    def stage(k):
-        acc = real_stage(k)
+    def stepper(k, dt):
+        step = real_stepper(k, dt)
 
         def plant(*args):
             calls.append(1)
-            out = list(acc(*args))
-            if len(calls) > 3 * 4:  # four plant calls per RK4 step: bad from step 3 (0.03 s)
-                out[which] = bad
+            out = list(step(*args))
+            if len(calls) > 3:  # bad from step 3 (0.03 s) on: the acceleration's velocity
+                out[3 + which] = bad
             return tuple(out)
 
         return plant
 
-    monkeypatch.setattr(dynamics, "_stage_accelerations", stage)
+    monkeypatch.setattr(dynamics, "_rk4_stepper", stepper)
     with pytest.raises(SimulationDiverged, match="NaN or exceeded") as info:
         simulate(p, hover, 1.0, x0=MANOEUVRE_X0)
     assert info.value.t == pytest.approx(clean.t[-1])

@@ -60,13 +60,13 @@ from __future__ import annotations
 
 import functools
 import math
-from operator import mul
 
 import numpy as np
 
 from vtolbook.design import SLCGains, slc_gain_values
-from vtolbook.forces import force_torque, rotor_forces
+from vtolbook.forces import float_mixer, force_torque, rotor_forces
 from vtolbook.params import VTOLParams
+from vtolbook.signals import Stack
 
 __all__ = [
     "PID",
@@ -251,6 +251,74 @@ class PID:
             # the integrator that would have made this sample's output equal u_applied
             self._I = (u_applied - self.kp * self._e_prev + self.kd * self._ydot) / self.ki
 
+    def _stepper(self):
+        """Return ``(update, applied, integrator, save)``: this PID on floats, in closures.
+
+        ``update(r, y)`` and ``applied(u)`` are :meth:`update` and :meth:`applied` for
+        floats, the same operations in the same order (so the same numbers to the bit),
+        starting from the PID's present state; ``integrator()`` is :attr:`integrator`;
+        ``save()`` writes their state back to the PID. The controllers' fast paths
+        (``_flight``) fly with them: a closure reads and writes its state faster than an
+        object does.
+        """
+        kp, ki, kd, on_error = self.kp, self.ki, self.kd, self._on_error
+        a1, a2, half_dt, low, high = self._a1, self._a2, self._half_dt, self.low, self.high
+        clamp = self.anti_windup == "clamp"
+        # _unwind does nothing without an integral gain or without an anti-windup scheme
+        unwinds = ki != 0.0 and self.anti_windup is not None
+        first, y_prev, e_prev, ydot = self._first, self._y_prev, self._e_prev, self._ydot
+        integ, dI, u_unsat = self._I, self._dI, self._u_unsat
+
+        def unwind(u_applied):
+            nonlocal integ, dI
+            excess = u_unsat - u_applied
+            if abs(excess) <= 1e-9 * (1.0 + abs(u_applied)):
+                return
+            if clamp:
+                if ki * dI * excess > 0.0:
+                    integ -= dI
+                    dI = 0.0
+            else:  # back-calculation
+                integ = (u_applied - kp * e_prev + kd * ydot) / ki
+
+        def update(r, y):
+            nonlocal first, y_prev, e_prev, ydot, integ, dI, u_unsat
+            e = r - y
+            if on_error:
+                y = -e
+            if first:
+                first = False
+                ydot = dI = 0.0
+            else:
+                ydot = a1 * ydot + a2 * (y - y_prev)
+                dI = half_dt * (e + e_prev)
+                integ = integ + dI
+            y_prev = y
+            e_prev = e
+            u = u_unsat = kp * e + ki * integ - kd * ydot
+            if u > high:
+                u = high
+                if unwinds:
+                    unwind(u)
+            elif u < low:
+                u = low
+                if unwinds:
+                    unwind(u)
+            return u
+
+        def applied(u):
+            if unwinds:
+                unwind(u)
+
+        def integrator():
+            return integ
+
+        def save():
+            self._first, self._y_prev, self._e_prev, self._ydot = first, y_prev, e_prev, ydot
+            self._I, self._dI, self._u_unsat = integ, dI, u_unsat
+
+        return update, applied, integrator, save
+
     def __repr__(self) -> str:
         lim = "" if self.low == -math.inf and self.high == math.inf else \
             f", limit=({self.low:g}, {self.high:g})"
@@ -267,8 +335,54 @@ def _reference_pair(reference):
     except (TypeError, ValueError):
         raise ValueError(f"reference must be a callable t -> (z_r, h_r) or a pair of numbers "
                          f"(m), got {reference!r}") from None
-    pair = (z_r, h_r)
-    return lambda t: pair
+    return _ConstantPair((z_r, h_r))
+
+
+class _ConstantPair:
+    """A constant reference: ``t -> (z_r, h_r)``, the same tuple at every time."""
+
+    __slots__ = ("pair",)
+
+    def __init__(self, pair: tuple[float, float]):
+        self.pair = pair
+
+    def __call__(self, t) -> tuple[float, float]:
+        return self.pair
+
+
+def _reference_samples(reference, times: list[float]) -> list | None:
+    """Return ``reference(t)`` at every time in ``times``, or None if it must be called.
+
+    A constant pair and a :func:`vtolbook.signals.stack` of two signals are evaluated once
+    for the whole flight, to the bit what the call would give at each time; any other
+    callable is called at each sample, as the controller's ``__call__`` does.
+    """
+    if isinstance(reference, _ConstantPair):
+        return [reference.pair] * len(times)
+    if isinstance(reference, Stack) and len(reference) == 2:
+        return reference._rows(np.array(times))
+    return None
+
+
+class _Flight:
+    """A controller's fast path for :func:`vtolbook.simulate`, from its ``_flight`` method.
+
+    Closures over the controller's state, as ``vtolbook.dynamics._ContractFlight``
+    describes: ``command(i, ...)``, ``applied(i, u)`` (or None), ``log_row()``, which
+    returns the values of ``keys`` (the keys of the controller's ``log()``) in order, and
+    ``close()``, which writes the state back to the controller object.
+    """
+
+    __slots__ = ("command", "applied", "log_row", "keys", "close", "reads_outputs_only")
+
+    def __init__(self, command, applied, log_row, keys, close, reads_outputs_only):
+        self.command, self.applied, self.log_row = command, applied, log_row
+        self.keys, self.close, self.reads_outputs_only = keys, close, reads_outputs_only
+
+    def log_arrays(self, rows: list[tuple]) -> dict[str, np.ndarray]:
+        """Return :attr:`SimResult.log`: one array per key, the samples along axis 0."""
+        return {key: np.array(column, dtype=float)
+                for key, column in zip(self.keys, zip(*rows, strict=True), strict=True)}
 
 
 def _check_params(params) -> VTOLParams:
@@ -382,6 +496,57 @@ class SuccessiveLoopClosure:
         return {"z_r": z_r, "h_r": h_r, "theta_r": theta_r, "F": F, "tau": tau,
                 "x_I_h": self.altitude._I, "x_I_z": self.position._I}
 
+    def _flight(self, times: list[float], state_measured: bool, log: bool) -> _Flight:
+        """Return this controller's fast path for :func:`vtolbook.simulate`.
+
+        The arithmetic of :meth:`__call__`, :meth:`applied` and :meth:`log` on floats, the
+        PIDs' state in closures (:meth:`PID._stepper`) and the reference evaluated for
+        every sample before the flight; the state is written back when the flight ends.
+        """
+        alt_update, alt_applied, alt_integrator, alt_save = self.altitude._stepper()
+        pos_update, _, pos_integrator, pos_save = self.position._stepper()
+        pitch_update, pitch_applied, _, pitch_save = self.pitch._stepper()
+        F_e, tau_e = self.F_e, self.tau_e
+        force_torque, rotor_forces = float_mixer(self.params)
+        reference = self.reference
+        samples = _reference_samples(reference, times)
+        unwind_altitude, unwind_pitch = self._unwind_altitude, self._unwind_pitch
+        last = self._last
+
+        def command(i, z, h, theta):
+            nonlocal last
+            if samples is None:
+                z_r, h_r = reference(times[i])
+                theta_r = pos_update(float(z_r), z)
+                F = F_e + alt_update(float(h_r), h)
+            else:
+                z_r, h_r = samples[i]
+                theta_r = pos_update(z_r, z)
+                F = F_e + alt_update(h_r, h)
+            tau = tau_e + pitch_update(theta_r, theta)
+            last = (z_r, h_r, theta_r, F, tau)
+            return rotor_forces(F, tau)
+
+        def applied(i, u):
+            F, tau = force_torque(*u)
+            if unwind_altitude:
+                alt_applied(F - F_e)
+            if unwind_pitch:
+                pitch_applied(tau - tau_e)
+
+        def log_row():
+            return (*last, alt_integrator(), pos_integrator())
+
+        def close():
+            alt_save()
+            pos_save()
+            pitch_save()
+            self._last = last
+
+        return _Flight(command, applied if unwind_altitude or unwind_pitch else None, log_row,
+                       ("z_r", "h_r", "theta_r", "F", "tau", "x_I_h", "x_I_z"), close,
+                       reads_outputs_only=True)
+
     def batch(self, n: int):
         """Return a twin that flies ``n`` vehicles at once (for :func:`vtolbook.simulate_fleet`).
 
@@ -437,6 +602,19 @@ def _gain_row(name: str, K, n: int) -> tuple[float, ...]:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} has non-finite entries: {arr}")
     return tuple(float(v) for v in arr.reshape(-1))
+
+
+def _neg_dot(K: tuple[float, ...], x) -> float:
+    """Return ``-K x`` for a gain row and a state, summed from 0.0 in order.
+
+    The fast paths write the same sums out, ``-(0.0 + K[0] x[0] + K[1] x[1] + ...)``, so
+    both give the same numbers to the bit (``sum()`` would not promise that: Python 3.12
+    sums floats with compensation).
+    """
+    total = 0.0
+    for k, v in zip(K, x, strict=True):
+        total += k * v
+    return -total
 
 
 def _hold_discretization(A: np.ndarray, G: np.ndarray, dt: float) -> np.ndarray:
@@ -546,7 +724,7 @@ class _Loop:
 
     def command(self, x, r: float, y_tracked: float) -> float:
         """Return ``-K x + k_r r`` (or ``-K x - k_I x_I``) for this loop."""
-        return self.command_from(-sum(map(mul, self.K, x)), r, y_tracked)
+        return self.command_from(_neg_dot(self.K, x), r, y_tracked)
 
     def command_from(self, feedback: float, r: float, y_tracked: float) -> float:
         """Return ``feedback + k_r r``, or ``feedback - k_I x_I`` with an integrator.
@@ -565,6 +743,45 @@ class _Loop:
         """Anti-windup: the integrator's share of what the rotors delivered."""
         if self.integ is not None:
             self.integ.applied(self._u_I - (self._u_cmd - u))
+
+    def _stepper(self):
+        """Return ``(command_from, applied, integrator, save)``: this loop on floats.
+
+        :meth:`command_from` and :meth:`applied` with the state in closures, the same
+        operations in the same order (see :meth:`PID._stepper`); ``integrator()`` is the
+        integrator's state (0.0 without one), ``applied`` is None without an integrator
+        (it would do nothing), and ``save()`` writes the state back.
+        """
+        kr, integ = self.kr, self.integ
+        u_cmd, u_I = self._u_cmd, self._u_I
+        if integ is None:
+            def command_from(feedback, r, y_tracked):
+                nonlocal u_cmd
+                u_cmd = feedback + kr * r
+                return u_cmd
+
+            def integrator():
+                return 0.0
+
+            applied = int_save = None
+        else:
+            update, int_applied, integrator, int_save = integ._stepper()
+
+            def command_from(feedback, r, y_tracked):
+                nonlocal u_cmd, u_I
+                u_I = update(r, y_tracked)
+                u_cmd = feedback + u_I
+                return u_cmd
+
+            def applied(u):
+                int_applied(u_I - (u_cmd - u))
+
+        def save():
+            self._u_cmd, self._u_I = u_cmd, u_I
+            if int_save is not None:
+                int_save()
+
+        return command_from, applied, integrator, save
 
     def reset(self) -> None:
         self._u_cmd = self._u_I = 0.0
@@ -699,16 +916,20 @@ class _StateSpaceVTOL:
         tau = self.tau_e + tau_tilde
         lim = _COMMAND_LIMIT
         if not (-lim < F < lim and -lim < tau < lim):  # also catches NaN
-            from vtolbook.dynamics import SimulationDiverged
-
-            poles = {k: np.round(v, 3).tolist() for k, v in self.poles().items()}
-            raise SimulationDiverged(
-                f"{type(self).__name__} diverged at t = {t:.3f} s: it commands F = {F:.3g} N, "
-                f"tau = {tau:.3g} N m; check the design, whose poles are {poles}",
-                t=t, x=np.asarray(y, dtype=float))
+            self._diverged(t, y, F, tau)
         self._last = (z_r, h_r, F, tau)
         self._u = (F_tilde, tau_tilde)
         return rotor_forces(F, tau, self.params)
+
+    def _diverged(self, t: float, y, F: float, tau: float) -> None:
+        """Raise SimulationDiverged for a command ``(F, tau)`` beyond any plausible one."""
+        from vtolbook.dynamics import SimulationDiverged
+
+        poles = {k: np.round(v, 3).tolist() for k, v in self.poles().items()}
+        raise SimulationDiverged(
+            f"{type(self).__name__} diverged at t = {t:.3f} s: it commands F = {F:.3g} N, "
+            f"tau = {tau:.3g} N m; check the design, whose poles are {poles}",
+            t=t, x=np.asarray(y, dtype=float))
 
     def _observe(self, h: float, z: float, theta: float) -> tuple[float, float]:
         """Advance the estimate to this sample with this measurement; return the feedback.
@@ -718,7 +939,7 @@ class _StateSpaceVTOL:
         if self._first:
             self._first = False
         else:
-            out = (self._G @ np.array((*self._xi, *self._u, h, z, theta))).tolist()
+            out = self._G.dot(np.array((*self._xi, *self._u, h, z, theta))).tolist()
             N = self._N
             self._xi = out[:N]
             self._fb = (out[N], out[N + 1])
@@ -744,6 +965,108 @@ class _StateSpaceVTOL:
             if self._disturbance:
                 out["dhat"] = (xi[2], xi[nl + 4])
         return out
+
+    def _flight(self, times: list[float], state_measured: bool, log: bool) -> _Flight | None:
+        """Return this controller's fast path for :func:`vtolbook.simulate`, or None.
+
+        As :meth:`SuccessiveLoopClosure._flight`; None for full-state feedback given only
+        the outputs (flown by its ``__call__``, which says what is wrong).
+        """
+        observer = self._observer
+        if not (observer or state_measured):
+            return None
+        lon_command, lon_applied, lon_integrator, lon_save = self.lon._stepper()
+        lat_command, lat_applied, lat_integrator, lat_save = self.lat._stepper()
+        F_e, tau_e = self.F_e, self.tau_e
+        force_torque, rotor_forces = float_mixer(self.params)
+        reference = self.reference
+        samples = _reference_samples(reference, times)
+        kh, khd = self.lon.K
+        kz, kth, kzd, kthd = self.lat.K
+        lim = _COMMAND_LIMIT
+        last, u_prev = self._last, self._u
+        if observer:
+            G, N, nl, array = self._G, self._N, self._nl, np.array
+            xi, first, fb = self._xi, self._first, self._fb
+
+        def state_feedback(i, z, h, th, zd, hd, thd):
+            # StateFeedback.__call__ and _finish
+            nonlocal last, u_prev
+            if samples is None:
+                z_r, h_r = map(float, reference(times[i]))
+            else:
+                z_r, h_r = samples[i]
+            F_tilde = lon_command(-(0.0 + kh * h + khd * hd), h_r, h)  # _neg_dot
+            tau_tilde = lat_command(-(0.0 + kz * z + kth * th + kzd * zd + kthd * thd), z_r, z)
+            F = F_e + F_tilde
+            tau = tau_e + tau_tilde
+            if not (-lim < F < lim and -lim < tau < lim):  # also catches NaN
+                self._diverged(times[i], (z, h, th, zd, hd, thd), F, tau)
+            last = (z_r, h_r, F, tau)
+            u_prev = (F_tilde, tau_tilde)
+            return rotor_forces(F, tau)
+
+        def observer_feedback(i, z, h, th, *velocities):
+            # ObserverFeedback.__call__, _observe and _finish (the velocities, if measured,
+            # only for the error message, as the call reports what it was given)
+            nonlocal xi, first, fb, last, u_prev
+            if samples is None:
+                z_r, h_r = map(float, reference(times[i]))
+            else:
+                z_r, h_r = samples[i]
+            if first:
+                first = False
+            else:
+                out = G.dot(array((*xi, *u_prev, h, z, th))).tolist()
+                xi = out[:N]
+                fb = (out[N], out[N + 1])
+            F_tilde = lon_command(fb[0], h_r, h)
+            tau_tilde = lat_command(fb[1], z_r, z)
+            F = F_e + F_tilde
+            tau = tau_e + tau_tilde
+            if not (-lim < F < lim and -lim < tau < lim):  # also catches NaN
+                self._diverged(times[i], (z, h, th, *velocities), F, tau)
+            last = (z_r, h_r, F, tau)
+            u_prev = (F_tilde, tau_tilde)
+            return rotor_forces(F, tau)
+
+        def applied(i, u):
+            nonlocal u_prev
+            F, tau = force_torque(*u)
+            F_tilde, tau_tilde = F - F_e, tau - tau_e
+            u_prev = (F_tilde, tau_tilde)
+            if lon_applied is not None:
+                lon_applied(F_tilde)
+            if lat_applied is not None:
+                lat_applied(tau_tilde)
+
+        keys = ("z_r", "h_r", "F", "tau", "x_I")
+        if not observer:
+            def log_row():
+                return (*last, (lon_integrator(), lat_integrator()))
+        elif not self._disturbance:
+            keys += ("xhat",)
+
+            def log_row():
+                return (*last, (lon_integrator(), lat_integrator()),
+                        (xi[nl], xi[0], xi[nl + 1], xi[nl + 2], xi[1], xi[nl + 3]))
+        else:
+            keys += ("xhat", "dhat")
+
+            def log_row():
+                return (*last, (lon_integrator(), lat_integrator()),
+                        (xi[nl], xi[0], xi[nl + 1], xi[nl + 2], xi[1], xi[nl + 3]),
+                        (xi[2], xi[nl + 4]))
+
+        def close():
+            lon_save()
+            lat_save()
+            self._last, self._u = last, u_prev
+            if observer:
+                self._xi, self._first, self._fb = xi, first, fb
+
+        return _Flight(observer_feedback if observer else state_feedback, applied, log_row,
+                       keys, close, reads_outputs_only=False)
 
     def batch(self, n: int):
         """Return a twin that flies ``n`` vehicles at once (for :func:`vtolbook.simulate_fleet`).

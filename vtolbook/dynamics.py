@@ -42,10 +42,17 @@ A controller is any callable ``control(t, y) -> (f_l, f_r)``, called once per sa
       called after ``applied`` at each sample; returns a dict of numbers or small arrays
       (estimates, integrator states, internal references), recorded in
       :attr:`SimResult.log` as arrays with one row per sample.
+
+The controllers of :mod:`vtolbook.controllers` also have a private fast path,
+``_flight`` (the same arithmetic on floats in closures, the reference evaluated for all
+samples before the flight; see :class:`_ContractFlight`), which :func:`simulate` flies
+instead of the calls above: the results are the same to the bit
+(``tests/test_fast_paths.py`` flies every controller kind both ways), about twice as fast.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -185,51 +192,122 @@ def _accelerations(s, c, zdot, thetadot, f_l, f_r, k: _Constants, dz=0.0, dh=0.0
     return zddot, hddot, thetaddot
 
 
-def _stage_accelerations(k: _Constants):
-    """Return ``acc(s, c, zdot, thetadot, F, Q_theta, dz, dh)`` for one vehicle, on floats.
+def _rk4_stepper(k: _Constants, dt: float):
+    """Return ``step(z, h, th, zd, hd, thd, F, Q_theta, dz, dh)``: one RK4 step on floats.
 
-    The same arithmetic as :func:`_accelerations`, in the same order (so the results are
-    identical to the last bit), with the vehicle's constants bound as locals and the
-    step-constant ``F`` and ``Q_theta`` computed once per step by the caller.
+    :func:`_rk4_stepper_balanced` for equal rotor masses, else :func:`_rk4_stepper_general`.
+    """
+    if k.a == 0.0:
+        return _rk4_stepper_balanced(k, dt)
+    return _rk4_stepper_general(k, dt)
+
+
+def _rk4_stepper_general(k: _Constants, dt: float):
+    """Return ``step(z, h, th, zd, hd, thd, F, Q_theta, dz, dh)``: one RK4 step on floats.
+
+    One classical fourth-order Runge-Kutta step of length ``dt`` with the forces held
+    (zero-order hold), written out for one vehicle with its constants bound as locals: the
+    four stages are the arithmetic of :func:`_accelerations` in the same order (so the
+    results are identical to the last bit), with the step-constant ``F = f_l + f_r`` and
+    ``Q_theta = d (f_r - f_l) + tau_d`` computed once per step by the caller. The positions
+    do not enter the right-hand side. Returns the new state as a tuple of six floats.
     """
     mu, a, a_over_M, inv_Jeff, inv_M, g = k.mu, k.a, k.a_over_M, k.inv_Jeff, k.inv_M, k.g
-
-    def acc(s, c, zdot, thetadot, F, Qtheta, dz, dh):
-        Qz = -F * s - mu * zdot + dz
-        Qh = F * c + dh
-        thetaddot = (Qtheta - a_over_M * (s * Qz - c * Qh)) * inv_Jeff
-        w2 = thetadot * thetadot
-        return ((Qz - a * (c * w2 + s * thetaddot)) * inv_M,
-                (Qh - a * (s * w2 - c * thetaddot)) * inv_M - g,
-                thetaddot)
-
-    return acc
-
-
-def _rk4_step(z, h, th, zd, hd, thd, F, Qth, dz, dh, acc, sin, cos, dt):
-    """Advance the plant by one classical RK4 step of length ``dt``, the forces held.
-
-    Floats (with ``math.sin``) or arrays over vehicles (with ``numpy.sin``) alike. The
-    positions do not enter the right-hand side, and ``F``, ``Q_theta`` and the disturbance
-    are the same at all four stages.
-    """
     half, sixth = 0.5 * dt, dt / 6.0
-    a1 = acc(sin(th), cos(th), zd, thd, F, Qth, dz, dh)
-    th2, zd2, hd2, thd2 = (th + half * thd, zd + half * a1[0], hd + half * a1[1],
-                           thd + half * a1[2])
-    a2 = acc(sin(th2), cos(th2), zd2, thd2, F, Qth, dz, dh)
-    th3, zd3, hd3, thd3 = (th + half * thd2, zd + half * a2[0], hd + half * a2[1],
-                           thd + half * a2[2])
-    a3 = acc(sin(th3), cos(th3), zd3, thd3, F, Qth, dz, dh)
-    th4, zd4, hd4, thd4 = (th + dt * thd3, zd + dt * a3[0], hd + dt * a3[1],
-                           thd + dt * a3[2])
-    a4 = acc(sin(th4), cos(th4), zd4, thd4, F, Qth, dz, dh)
-    return (z + sixth * (zd + 2.0 * (zd2 + zd3) + zd4),
-            h + sixth * (hd + 2.0 * (hd2 + hd3) + hd4),
-            th + sixth * (thd + 2.0 * (thd2 + thd3) + thd4),
-            zd + sixth * (a1[0] + 2.0 * (a2[0] + a3[0]) + a4[0]),
-            hd + sixth * (a1[1] + 2.0 * (a2[1] + a3[1]) + a4[1]),
-            thd + sixth * (a1[2] + 2.0 * (a2[2] + a3[2]) + a4[2]))
+    sin, cos = math.sin, math.cos
+
+    def step(z, h, th, zd, hd, thd, F, Qth, dz, dh):
+        nF = -F  # (-F) s is what -F * s computes
+        # stage 1, at the state
+        s, c = sin(th), cos(th)
+        Qz = nF * s - mu * zd + dz
+        Qh = F * c + dh
+        t1 = (Qth - a_over_M * (s * Qz - c * Qh)) * inv_Jeff
+        w2 = thd * thd
+        z1 = (Qz - a * (c * w2 + s * t1)) * inv_M
+        h1 = (Qh - a * (s * w2 - c * t1)) * inv_M - g
+        # stage 2, half a step along stage 1
+        th2, zd2, hd2, thd2 = th + half * thd, zd + half * z1, hd + half * h1, thd + half * t1
+        s, c = sin(th2), cos(th2)
+        Qz = nF * s - mu * zd2 + dz
+        Qh = F * c + dh
+        t2 = (Qth - a_over_M * (s * Qz - c * Qh)) * inv_Jeff
+        w2 = thd2 * thd2
+        z2 = (Qz - a * (c * w2 + s * t2)) * inv_M
+        h2 = (Qh - a * (s * w2 - c * t2)) * inv_M - g
+        # stage 3, half a step along stage 2
+        th3, zd3, hd3, thd3 = th + half * thd2, zd + half * z2, hd + half * h2, thd + half * t2
+        s, c = sin(th3), cos(th3)
+        Qz = nF * s - mu * zd3 + dz
+        Qh = F * c + dh
+        t3 = (Qth - a_over_M * (s * Qz - c * Qh)) * inv_Jeff
+        w2 = thd3 * thd3
+        z3 = (Qz - a * (c * w2 + s * t3)) * inv_M
+        h3 = (Qh - a * (s * w2 - c * t3)) * inv_M - g
+        # stage 4, a whole step along stage 3
+        th4, zd4, hd4, thd4 = th + dt * thd3, zd + dt * z3, hd + dt * h3, thd + dt * t3
+        s, c = sin(th4), cos(th4)
+        Qz = nF * s - mu * zd4 + dz
+        Qh = F * c + dh
+        t4 = (Qth - a_over_M * (s * Qz - c * Qh)) * inv_Jeff
+        w2 = thd4 * thd4
+        z4 = (Qz - a * (c * w2 + s * t4)) * inv_M
+        h4 = (Qh - a * (s * w2 - c * t4)) * inv_M - g
+        return (z + sixth * (zd + 2.0 * (zd2 + zd3) + zd4),
+                h + sixth * (hd + 2.0 * (hd2 + hd3) + hd4),
+                th + sixth * (thd + 2.0 * (thd2 + thd3) + thd4),
+                zd + sixth * (z1 + 2.0 * (z2 + z3) + z4),
+                hd + sixth * (h1 + 2.0 * (h2 + h3) + h4),
+                thd + sixth * (t1 + 2.0 * (t2 + t3) + t4))
+
+    return step
+
+
+def _rk4_stepper_balanced(k: _Constants, dt: float):
+    """:func:`_rk4_stepper_general` for a vehicle with equal rotor masses (``a = 0``).
+
+    Without the cross term the pitch does not couple to translation: ``thetaddot =
+    Q_theta / J`` is the same at all four stages, and ``zddot = Q_z / M``, ``hddot = Q_h /
+    M - g``. The operations left are those of the general step in the same order, so the
+    numbers equal its numbers (its terms ``a * (...)`` are exact zeros, which can change
+    only the sign of an exact zero); only the plant's divergence may show as infinite here
+    where it shows as NaN there, and both count as diverged at the same step.
+    """
+    mu, inv_Jeff, inv_M, g = k.mu, k.inv_Jeff, k.inv_M, k.g
+    half, sixth = 0.5 * dt, dt / 6.0
+    sin, cos = math.sin, math.cos
+
+    def step(z, h, th, zd, hd, thd, F, Qth, dz, dh):
+        nF = -F  # (-F) s is what -F * s computes
+        thdd = Qth * inv_Jeff  # every stage's pitch acceleration
+        thd2 = thd + half * thdd  # (stage 3's pitch rate is the same)
+        thd4 = thd + dt * thdd
+        s, c = sin(th), cos(th)
+        z1 = (nF * s - mu * zd + dz) * inv_M
+        h1 = (F * c + dh) * inv_M - g
+        zd2, hd2 = zd + half * z1, hd + half * h1
+        th2 = th + half * thd
+        s, c = sin(th2), cos(th2)
+        z2 = (nF * s - mu * zd2 + dz) * inv_M
+        h2 = (F * c + dh) * inv_M - g
+        zd3, hd3 = zd + half * z2, hd + half * h2
+        th3 = th + half * thd2
+        s, c = sin(th3), cos(th3)
+        z3 = (nF * s - mu * zd3 + dz) * inv_M
+        h3 = (F * c + dh) * inv_M - g
+        zd4, hd4 = zd + dt * z3, hd + dt * h3
+        th4 = th + dt * thd2
+        s, c = sin(th4), cos(th4)
+        z4 = (nF * s - mu * zd4 + dz) * inv_M
+        h4 = (F * c + dh) * inv_M - g
+        return (z + sixth * (zd + 2.0 * (zd2 + zd3) + zd4),
+                h + sixth * (hd + 2.0 * (hd2 + hd3) + hd4),
+                th + sixth * (thd + 2.0 * (thd2 + thd2) + thd4),
+                zd + sixth * (z1 + 2.0 * (z2 + z3) + z4),
+                hd + sixth * (h1 + 2.0 * (h2 + h3) + h4),
+                thd + sixth * (thdd + 2.0 * (thdd + thdd) + thdd))
+
+    return step
 
 
 def derivatives(x, u, params: VTOLParams, disturbance=None) -> np.ndarray:
@@ -394,77 +472,81 @@ def simulate(
     ref_each_sample = reference is not None and not isinstance(reference, Signal | Stack)
     R_rows: list = []
 
-    applied = getattr(control, "applied", None)
-    log_fn = getattr(control, "log", None) if log else None
     reset = getattr(control, "reset", None)
     if callable(reset):
         reset()
-    entries: list[dict] = []
-    entry = None
+    # vtolbook's controllers fly a float fast path of themselves; any other controller is
+    # called as the contract says (the two give the same numbers: tests/test_fast_paths.py)
+    fast = getattr(control, "_flight", None)
+    flight = fast(times, noise_rows is None, log) if fast is not None else None
+    if flight is None:
+        flight = _ContractFlight(control, times, log)
+    command, applied = flight.command, flight.applied
+    log_row = flight.log_row if log else None  # None: nothing to log
+    outputs_only = noise_rows is not None or flight.reads_outputs_only
+    rows: list = []
+    X_append, U_append, U_cmd_append = X.append, U.append, U_cmd.append
 
     k = _Constants(params)
     d_arm = k.d
-    acc = _stage_accelerations(k)
-    step = _rk4_step
+    step = _rk4_stepper(k, dt)
     f_max = params.f_max
-    lim = DIVERGENCE_LIMIT
-    sin, cos = math.sin, math.cos
-    array = np.array
-    command = _rotor_command
+    lim, inf = DIVERGENCE_LIMIT, math.inf
 
     z, h, th, zd, hd, thd = (float(v) for v in x)
-    for i in range(n):
-        state = (z, h, th, zd, hd, thd)
-        X.append(state)
-        ti = times[i]
-        if noise_rows is None:
-            y = array(state)
-        else:
-            nz, nh, nth = noise_rows[i]
-            y = array((z + nz, h + nh, th + nth))
-        cmd = command(control, ti, y)
-        U_cmd.append(cmd)
-        f_l, f_r = cmd
-        # the rotors saturate: each force in [0, f_max]
-        f_l = 0.0 if f_l < 0.0 else (f_max if f_l > f_max else f_l)
-        f_r = 0.0 if f_r < 0.0 else (f_max if f_r > f_max else f_r)
-        u = (f_l, f_r)
-        U.append(u)
-        if applied is not None:
-            applied(ti, u)
-        if log_fn is not None:
-            last, entry = entry, log_fn()
-            if entry is last:
-                raise ValueError("control.log() returned the same dict object twice; it must "
-                                 "return a new dict at every sample")
-            entries.append(entry)
-        if ref_each_sample:
-            R_rows.append(reference(ti))
-        if dist_fn is not None:
-            dz, dh, dth = _disturbance_at(dist_fn, ti)
-            D.append((dz, dh, dth))
-        if i == n - 1:
-            break
-        # one RK4 step with the input held (zero-order hold)
-        F = f_l + f_r
-        Qth = d_arm * (f_r - f_l) + dth
-        try:
-            z, h, th, zd, hd, thd = step(z, h, th, zd, hd, thd, F, Qth, dz, dh, acc, sin, cos, dt)
-        except (ValueError, OverflowError):
-            # math.sin/cos of an infinite pitch inside a stage: the state has diverged
-            z = math.nan
-        # a NaN fails every comparison, so this also catches NaN
-        if not (-lim < z < lim and -lim < h < lim and -lim < th < lim
-                and -lim < zd < lim and -lim < hd < lim and -lim < thd < lim):
-            last_state = np.array(state)
-            raise SimulationDiverged(
-                f"simulation diverged between t = {ti:.3f} s and t = {ti + dt:.3f} s: the state "
-                f"became NaN or exceeded {lim:g} (m, rad, m/s or rad/s); last finite state "
-                f"{np.array2string(last_state, precision=3)}. Check the controller's gains "
-                "and signs.",
-                t=ti, x=last_state,
-            )
-    X_arr = np.array(X)
+    try:
+        for i in range(n):
+            X_append((z, h, th, zd, hd, thd))
+            if noise_rows is not None:
+                nz, nh, nth = noise_rows[i]
+                cmd = command(i, z + nz, h + nh, th + nth)
+            elif outputs_only:
+                cmd = command(i, z, h, th)
+            else:
+                cmd = command(i, z, h, th, zd, hd, thd)
+            f_l, f_r = cmd
+            if not (-inf < f_l < inf and -inf < f_r < inf):  # also catches NaN
+                raise ValueError(f"the controller returned non-finite rotor forces ({f_l}, "
+                                 f"{f_r}) at t = {times[i]:.3f} s")
+            U_cmd_append(cmd)
+            # the rotors saturate: each force in [0, f_max]
+            f_l = 0.0 if f_l < 0.0 else (f_max if f_l > f_max else f_l)
+            f_r = 0.0 if f_r < 0.0 else (f_max if f_r > f_max else f_r)
+            u = (f_l, f_r)
+            U_append(u)
+            if applied is not None:
+                applied(i, u)
+            if log_row is not None:
+                rows.append(log_row())
+            if ref_each_sample:
+                R_rows.append(reference(times[i]))
+            if dist_fn is not None:
+                dz, dh, dth = _disturbance_at(dist_fn, times[i])
+                D.append((dz, dh, dth))
+            if i == n - 1:
+                break
+            # one RK4 step with the input held (zero-order hold)
+            try:
+                z, h, th, zd, hd, thd = step(z, h, th, zd, hd, thd, f_l + f_r,
+                                             d_arm * (f_r - f_l) + dth, dz, dh)
+            except (ValueError, OverflowError):
+                # math.sin/cos of an infinite pitch inside a stage: the state has diverged
+                z = math.nan
+            # a NaN fails every comparison, so this also catches NaN
+            if not (-lim < z < lim and -lim < h < lim and -lim < th < lim
+                    and -lim < zd < lim and -lim < hd < lim and -lim < thd < lim):
+                ti = times[i]
+                last_state = np.array(X[-1])
+                raise SimulationDiverged(
+                    f"simulation diverged between t = {ti:.3f} s and t = {ti + dt:.3f} s: the "
+                    f"state became NaN or exceeded {lim:g} (m, rad, m/s or rad/s); last finite "
+                    f"state {np.array2string(last_state, precision=3)}. Check the "
+                    "controller's gains and signs.",
+                    t=ti, x=last_state,
+                )
+    finally:
+        flight.close()
+    X_arr = _rows_array(X, 6)
     Y = X_arr if noise_rows is None else X_arr[:, :3] + noise_values
     if reference is None:
         R = None
@@ -475,8 +557,69 @@ def simulate(
         D = np.array(D)
     elif disturbance is not None:
         D = np.tile((dz, dh, dth), (n, 1))
-    return SimResult(t=t, x=X_arr, u=np.array(U), r=R, params=params, u_cmd=np.array(U_cmd),
-                     y=Y, log=_log_arrays(entries, times), disturbance=D)
+    return SimResult(t=t, x=X_arr, u=_rows_array(U, 2), r=R, params=params,
+                     u_cmd=_rows_array(U_cmd, 2), y=Y,
+                     log=flight.log_arrays(rows) if log else {}, disturbance=D)
+
+
+def _rows_array(rows: list[tuple], width: int) -> np.ndarray:
+    """Return ``numpy.array(rows)`` for rows of ``width`` floats, in half the time."""
+    flat = np.fromiter(itertools.chain.from_iterable(rows), dtype=float,
+                       count=width * len(rows))
+    return flat.reshape(len(rows), width)
+
+
+class _ContractFlight:
+    """Any controller flown by :func:`simulate` as its contract says (module docstring).
+
+    The interface of the controllers' fast paths (``control._flight(times, state_measured,
+    log)``, which returns an object like this one, or None to be flown by this one):
+
+    ``command(i, z, h, theta[, zdot, hdot, thetadot])``
+        the rotor command at sample ``i`` (time ``times[i]``) from the measured values,
+        a tuple of two floats; called with the outputs only when ``reads_outputs_only``
+        or with noise;
+    ``applied(i, u)``
+        the clipped rotor forces ``u = (f_l, f_r)`` of sample ``i`` (or ``applied`` is None);
+    ``log_row()``
+        this sample's log, after ``applied``; ``log_arrays(rows)`` turns the rows into
+        :attr:`SimResult.log`;
+    ``close()``
+        called once after the flight, also when it fails (a fast path hands its state back
+        to the controller object here).
+    """
+
+    reads_outputs_only = False
+
+    def __init__(self, control, times: list[float], log: bool):
+        self.control, self.times = control, times
+        hook = getattr(control, "applied", None)
+        self.applied = None if hook is None else self._applied
+        self._hook = hook
+        self._log = getattr(control, "log", None) if log else None
+        self._entry = None
+        if self._log is None:
+            self.log_row = None
+
+    def command(self, i: int, *y: float) -> tuple[float, float]:
+        return _rotor_command(self.control, self.times[i], np.array(y))
+
+    def _applied(self, i: int, u: tuple[float, float]) -> None:
+        self._hook(self.times[i], u)
+
+    def log_row(self) -> dict:
+        last, entry = self._entry, self._log()
+        if entry is last:
+            raise ValueError("control.log() returned the same dict object twice; it must "
+                             "return a new dict at every sample")
+        self._entry = entry
+        return entry
+
+    def log_arrays(self, rows: list) -> dict[str, np.ndarray]:
+        return {} if self._log is None else _log_arrays(rows, self.times)
+
+    def close(self) -> None:
+        pass
 
 
 def _log_arrays(entries: list[dict], times: list[float]) -> dict[str, np.ndarray]:
@@ -738,12 +881,12 @@ def simulate_fleet(
 
 
 class _FleetRK4:
-    """One classical RK4 step of :func:`_rk4_step` on a fleet, in place, in fewer numpy calls.
+    """One classical RK4 step of :func:`_rk4_stepper` on a fleet, in place, in few numpy calls.
 
     The state is held as ``S`` of shape (6, n_v), one row per component, so the stage
     updates and the final combination act on all components at once; every temporary is
-    preallocated. Each element sees exactly the operations of :func:`_rk4_step` and
-    :func:`_stage_accelerations` in the same order, so the results are the same to the bit
+    preallocated. Each element sees exactly the operations of :func:`_rk4_stepper` in the
+    same order, so the results are the same to the bit
     (up to the sign of an exact zero).
     """
 

@@ -10,7 +10,9 @@ newtons, left rotor first. The mixer is the linear map
     \qquad \Gamma^{-1} = \frac12 \begin{pmatrix} 1 & -1/d \\ 1 & 1/d \end{pmatrix},
 
 i.e. ``F = f_l + f_r`` and ``tau = d (f_r - f_l)``. :func:`force_torque` is Γ and
-:func:`rotor_forces` is Γ⁻¹; these two functions are the only place the map is written down.
+:func:`rotor_forces` is Γ⁻¹; these two functions (and :func:`float_mixer`, their float
+branches for one vehicle, which the simulator's per-sample loops call) are the only place
+the map is written down.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import numpy as np
 
 from vtolbook.params import VTOLParams
 
-__all__ = ["force_torque", "rotor_forces"]
+__all__ = ["force_torque", "rotor_forces", "float_mixer"]
 
 
 def force_torque(f_l, f_r, params: VTOLParams):
@@ -75,3 +77,28 @@ def rotor_forces(F, tau, params: VTOLParams):
     f_l = 0.5 * (F - tau / params.d)
     f_r = 0.5 * (F + tau / params.d)
     return (f_l.item(), f_r.item()) if f_l.ndim == 0 else (f_l, f_r)
+
+
+def float_mixer(params: VTOLParams):
+    """Return ``(force_torque, rotor_forces)`` on floats, for one vehicle (fast paths).
+
+    ``force_torque(f_l, f_r) -> (F, tau)`` and ``rotor_forces(F, tau) -> (f_l, f_r)`` are
+    the float branches of :func:`force_torque` and :func:`rotor_forces` with the arm bound,
+    the same arithmetic (so the same numbers to the bit), for the per-sample loops of the
+    controllers' fast paths, which call them 2000 times a flight.
+
+    Parameters
+    ----------
+    params : VTOLParams
+        The vehicle (only the arm ``d`` is used).
+    """
+    d = params.d
+
+    def to_force_torque(f_l: float, f_r: float) -> tuple[float, float]:
+        return f_l + f_r, d * (f_r - f_l)
+
+    def to_rotor_forces(F: float, tau: float) -> tuple[float, float]:
+        q = tau / d
+        return 0.5 * (F - q), 0.5 * (F + q)
+
+    return to_force_torque, to_rotor_forces

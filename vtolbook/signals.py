@@ -84,6 +84,16 @@ class Signal:
     def _array(self, t: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def _samples(self, t: np.ndarray) -> np.ndarray:
+        """Return the signal at the times ``t``, each value equal to ``_scalar``'s to the bit.
+
+        ``_array`` may round differently (numpy's sine is not :func:`math.sin`); a
+        controller's fast path reads these values instead of calling the signal at every
+        sample, so they must be the ones the call gives. Subclasses whose ``_array`` is the
+        same arithmetic override this with it.
+        """
+        return np.array([self._scalar(v) for v in t.tolist()])
+
     # arithmetic: sums and scaled copies
     def __add__(self, other) -> Signal:
         if isinstance(other, Signal):
@@ -117,6 +127,8 @@ class _Constant(Signal):
     def _array(self, t):
         return np.full(t.shape, self.value)
 
+    _samples = _array
+
     def __repr__(self):
         return f"constant({self.value!r})"
 
@@ -131,6 +143,8 @@ class _Step(Signal):
     def _array(self, t):
         return self.offset + np.where(t >= self.start, self.amplitude, 0.0)
 
+    _samples = _array
+
     def __repr__(self):
         return f"step({self.amplitude!r}, start={self.start!r}, offset={self.offset!r})"
 
@@ -144,6 +158,10 @@ class _Ramp(Signal):
 
     def _array(self, t):
         return self.offset + self.slope * np.maximum(t - self.start, 0.0)
+
+    def _samples(self, t):
+        # as _scalar: before the start the offset plus an exact 0.0 (never -0.0)
+        return self.offset + np.where(t > self.start, self.slope * (t - self.start), 0.0)
 
     def __repr__(self):
         return f"ramp({self.slope!r}, start={self.start!r}, offset={self.offset!r})"
@@ -176,6 +194,8 @@ class _Square(_Periodic):
         high = np.mod(t, self.period) < 0.5 * self.period
         return self.offset + np.where(high, self.amplitude, -self.amplitude)
 
+    _samples = _array  # numpy's mod is Python's float % (the sign of the divisor)
+
 
 class _Sawtooth(_Periodic):
     name = "sawtooth"
@@ -187,6 +207,8 @@ class _Sawtooth(_Periodic):
     def _array(self, t):
         phase = np.mod(t, self.period) / self.period
         return self.offset + self.amplitude * (2.0 * phase - 1.0)
+
+    _samples = _array
 
 
 class _Sine(_Periodic):
@@ -215,6 +237,9 @@ class _Sum(Signal):
     def _array(self, t):
         return sum((term._array(t) for term in self.terms), np.zeros(t.shape))
 
+    def _samples(self, t):
+        return sum((term._samples(t) for term in self.terms), np.zeros(t.shape))
+
     def __repr__(self):
         return " + ".join(repr(term) for term in self.terms)
 
@@ -228,6 +253,9 @@ class _Scaled(Signal):
 
     def _array(self, t):
         return self.factor * self.signal._array(t)
+
+    def _samples(self, t):
+        return self.factor * self.signal._samples(t)
 
     def __repr__(self):
         return f"{self.factor!r} * ({self.signal!r})"
@@ -311,6 +339,10 @@ class Stack:
             return tuple([f(t) for f in self._scalars])
         t = np.asarray(t, dtype=float)
         return np.stack([s._array(t) for s in self.signals], axis=-1)
+
+    def _rows(self, t: np.ndarray) -> list[list[float]]:
+        """Return one list of floats per time in ``t``: what the call gives there, to the bit."""
+        return np.stack([s._samples(t) for s in self.signals], axis=-1).tolist()
 
     def __repr__(self):
         return "stack(" + ", ".join(repr(s) for s in self.signals) + ")"

@@ -1,0 +1,421 @@
+"""The simulator's fast paths give the numbers of the plain paths, to the bit.
+
+``simulate`` flies the controllers of :mod:`vtolbook.controllers` through their
+``_flight`` fast paths (closures on floats, references evaluated before the flight) and
+every other controller through its contract (``__call__``, ``applied``, ``log``). Here
+each controller kind is flown both ways -- the second time wrapped in :class:`Contract`,
+which hides the fast path -- on a balanced and an unbalanced vehicle, saturated and not,
+with noise, disturbances, every reference form and every PID option, and the two
+:class:`SimResult` must hold the same bytes (no tolerance: the same operations in the same
+order), the controllers must end in the same state, and a divergence must stop both at the
+same time with the same error. The plant's RK4 steps are held against a step written from
+``dynamics._accelerations``, the sampled signals against the signals' scalar calls, and the
+float mixer against :mod:`vtolbook.forces`.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from vtolbook import SimulationDiverged, VTOLParams, design, dynamics, models, signals, simulate
+from vtolbook.controllers import (
+    PID,
+    DisturbanceObserverFeedback,
+    ObserverFeedback,
+    StateFeedback,
+    SuccessiveLoopClosure,
+)
+from vtolbook.forces import float_mixer, force_torque, rotor_forces
+
+P = VTOLParams.controlbook()
+#: Flies the designs made for P, with unequal rotor masses (the plant's general RK4 step).
+UNBALANCED = P.replace(ml=0.3, mr=0.2)
+VEHICLES = {"balanced": P, "unbalanced": UNBALANCED}
+T = 6.0
+#: A reference that saturates the rotors: a 3 m climb and a 2 m side step at once, then
+#: down again (the altitude PID hits both of its limits).
+HARD = signals.stack(signals.step(2.0, start=0.5) - signals.step(4.0, start=3.0),
+                     signals.step(3.0, start=0.2) - signals.step(6.0, start=3.5))
+SOFT = signals.stack(signals.square(0.3, period=4.0, offset=0.2),
+                     signals.sine(0.2, period=3.0) + signals.ramp(0.1, start=1.0))
+
+
+class Contract:
+    """A controller flown through its contract only: the same object without ``_flight``."""
+
+    def __init__(self, control):
+        self.control, self.dt = control, control.dt
+
+    def __call__(self, t, y):
+        return self.control(t, y)
+
+    def reset(self):
+        self.control.reset()
+
+    def applied(self, t, u):
+        self.control.applied(t, u)
+
+    def log(self):
+        return self.control.log()
+
+
+def assert_same_bytes(a: np.ndarray | None, b: np.ndarray | None, what: str) -> None:
+    assert (a is None) == (b is None), what
+    if a is not None:
+        assert a.shape == b.shape and a.dtype == b.dtype, what
+        assert a.tobytes() == b.tobytes(), f"{what} differs: max |diff| {np.max(np.abs(a - b))}"
+
+
+def assert_same_results(fast, plain) -> None:
+    for name in ("t", "x", "u", "u_cmd", "r", "y", "disturbance"):
+        assert_same_bytes(getattr(fast, name), getattr(plain, name), name)
+    assert fast.log.keys() == plain.log.keys()
+    for key in fast.log:
+        assert_same_bytes(fast.log[key], plain.log[key], f"log[{key!r}]")
+
+
+def fly_both(make, vehicle=P, t_final=T, **kwargs):
+    """Fly a fresh controller fast and another plainly; return both results and both."""
+    fast_ctl, plain_ctl = make(), make()
+    assert hasattr(fast_ctl, "_flight")
+    fast = simulate(vehicle, fast_ctl, t_final, **kwargs)
+    plain = simulate(vehicle, Contract(plain_ctl), t_final, **kwargs)
+    assert_same_results(fast, plain)
+    return fast, plain, fast_ctl, plain_ctl
+
+
+PID_STATE = ("_first", "_y_prev", "_e_prev", "_ydot", "_I", "_dI", "_u_unsat")
+
+
+def assert_same_pid_state(a: PID, b: PID) -> None:
+    for name in PID_STATE:
+        assert getattr(a, name) == getattr(b, name), name
+
+
+# ------------------------------------------------------------ successive loop closure
+GAINS = design.successive_loop_closure(P, tr_h=1.0, tr_theta=0.3, separation=7.0)
+
+SLC_OPTIONS = {
+    "PD": {},
+    "integrators, clamp": {"ki_h": 1.0, "ki_z": -0.02},
+    "integrators, back-calculation": {"ki_h": 1.0, "ki_z": -0.02,
+                                      "anti_windup": "back-calculation"},
+    "integrators, no anti-windup": {"ki_h": 1.0, "ki_z": -0.02, "anti_windup": False},
+    "theta_max, error derivative": {"ki_h": 0.5, "theta_max": 0.15, "derivative_of": "error"},
+}
+
+
+@pytest.mark.parametrize("vehicle", VEHICLES.values(), ids=VEHICLES.keys())
+@pytest.mark.parametrize("options", SLC_OPTIONS.values(), ids=SLC_OPTIONS.keys())
+def test_successive_loop_closure_saturated_flies_the_same_both_ways(options, vehicle):
+    fast, _, a, b = fly_both(lambda: SuccessiveLoopClosure(P, GAINS, HARD, **options), vehicle)
+    # the flight tests what it should: the rotors saturate and the altitude PID reaches
+    # both of its limits, F = 0 and F = 2 f_max
+    assert fast.saturated.any()
+    F = fast.log["F"]
+    assert np.isclose(F, 0.0).any() and np.isclose(F, 2.0 * P.f_max).any()
+    for name in ("altitude", "position", "pitch"):
+        assert_same_pid_state(getattr(a, name), getattr(b, name))
+    assert a._last == b._last and a.log() == b.log()
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"noise": (0.01, 0.01, 0.002), "rng": 3},
+    {"disturbance": (0.3, -0.5, 0.02)},
+    {"disturbance": lambda t: (0.2 * math.sin(t), 0.1, -0.01 * t)},
+    {"log": False},
+    {"x0": [0.5, -0.2, 0.1, 0.3, -0.1, 0.2], "reference": lambda t: (t, 2 * t)},
+], ids=["noise", "constant disturbance", "disturbance(t)", "log=False", "x0, reference"])
+def test_successive_loop_closure_unsaturated_flies_the_same_both_ways(kwargs):
+    fast, *_ = fly_both(lambda: SuccessiveLoopClosure(P, GAINS, SOFT, ki_h=0.5, ki_z=-0.01),
+                        UNBALANCED, **kwargs)
+    assert not fast.saturated.any()
+    assert fast.log == {} if kwargs.get("log") is False else "x_I_h" in fast.log
+
+
+@pytest.mark.parametrize("reference", [
+    (0.5, 1.0),
+    signals.stack(signals.sine(0.4, period=2.5), 1.0),
+    lambda t: (np.float64(0.1 * t), 1 if t > 1.0 else 0),  # numpy floats and ints
+], ids=["constant pair", "stack with a sine", "callable"])
+def test_every_reference_form_flies_the_same_both_ways(reference):
+    fast, *_ = fly_both(lambda: SuccessiveLoopClosure(P, GAINS, reference, ki_h=0.5))
+    d = design.second_order_poles(1.0, 0.7)
+    lon, lat = models.longitudinal(P), models.lateral(P)
+    K_lon = design.bass_gura(lon.A, lon.B, d)
+    K_lat = design.bass_gura(lat.A, lat.B, np.r_[d, 8.0 * d])
+    fly_both(lambda: StateFeedback(P, K_lon, K_lat, reference))
+    # the reference the controller saw is the one given, at every sample
+    z_r = np.array([reference(t)[0] for t in fast.t]) if callable(reference) else None
+    if z_r is not None:
+        np.testing.assert_array_equal(fast.log["z_r"], z_r)
+
+
+def test_a_reference_of_three_signals_fails_both_ways_alike():
+    ref = signals.stack(1.0, 2.0, 3.0)
+    errors = []
+    for ctl in (SuccessiveLoopClosure(P, GAINS, ref),
+                Contract(SuccessiveLoopClosure(P, GAINS, ref))):
+        with pytest.raises(ValueError) as info:
+            simulate(P, ctl, 1.0)
+        errors.append(str(info.value))
+    assert errors[0] == errors[1]
+
+
+# ------------------------------------------------------------ state-space controllers
+class Designs:
+    def __init__(self, p=P, w_h=1.5, w_z=1.2, w_th=10.0, zeta=0.7, obs=5.0):
+        lon, lat = models.longitudinal(p), models.lateral(p)
+        self.lon_poles = design.second_order_poles(w_h, zeta)
+        self.lat_poles = np.r_[design.second_order_poles(w_z, zeta),
+                               design.second_order_poles(w_th, zeta)]
+        self.K_lon = design.bass_gura(lon.A, lon.B, self.lon_poles)
+        self.K_lat = design.bass_gura(lat.A, lat.B, self.lat_poles)
+        self.L_lon = design.observer_gain(lon.A, lon.C, obs * self.lon_poles)
+        self.L_lat = design.observer_gain(lat.A, lat.C, obs * self.lat_poles)
+        A, B = design.augment_integrator(lon.A, lon.B, lon.C)
+        KI = design.bass_gura(A, B, np.r_[self.lon_poles, -0.7 * w_h])
+        self.KI_lon, self.ki_lon = KI[:, :2], KI[0, 2]
+        A, B = design.augment_integrator(lat.A, lat.B, lat.C[:1])
+        KI = design.bass_gura(A, B, np.r_[self.lat_poles, -0.7 * w_z])
+        self.KI_lat, self.ki_lat = KI[:, :4], KI[0, 4]
+
+        def augmented(sys, E, poles):
+            n, q = sys.A.shape[0], sys.C.shape[0]
+            A = np.block([[sys.A, E], [np.zeros((1, n + 1))]])
+            return design.observer_gain(A, np.hstack([sys.C, np.zeros((q, 1))]),
+                                        np.r_[obs * poles, -4.0])
+
+        self.Ld_lon = augmented(lon, lon.B, self.lon_poles)
+        self.Ld_lat = augmented(lat, lat.B, self.lat_poles)
+        wind = np.zeros((4, 1))
+        wind[2, 0] = 1.0 / p.total_mass
+        self.Lw_lat = augmented(lat, wind, self.lat_poles)
+
+
+D = Designs()
+XHAT0 = [0.3, -0.2, 0.05, 0.0, 0.1, 0.0]
+SS_KINDS = {
+    "StateFeedback": lambda ref, **kw: StateFeedback(P, D.K_lon, D.K_lat, ref, **kw),
+    "StateFeedback, integrators": lambda ref, **kw: StateFeedback(
+        P, D.KI_lon, D.KI_lat, ref, ki_lon=D.ki_lon, ki_lat=D.ki_lat, **kw),
+    "StateFeedback, one integrator": lambda ref, **kw: StateFeedback(
+        P, D.K_lon, D.KI_lat, ref, ki_lat=D.ki_lat, **kw),
+    "ObserverFeedback": lambda ref, **kw: ObserverFeedback(
+        P, D.K_lon, D.K_lat, D.L_lon, D.L_lat, ref, xhat0=XHAT0, **kw),
+    "ObserverFeedback, integrators": lambda ref, **kw: ObserverFeedback(
+        P, D.KI_lon, D.KI_lat, D.L_lon, D.L_lat, ref, ki_lon=D.ki_lon, ki_lat=D.ki_lat, **kw),
+    "DisturbanceObserverFeedback": lambda ref, **kw: DisturbanceObserverFeedback(
+        P, D.K_lon, D.K_lat, D.Ld_lon, D.Ld_lat, ref, **kw),
+    "DisturbanceObserverFeedback, wind, integrator": lambda ref, **kw:
+        DisturbanceObserverFeedback(P, D.KI_lon, D.K_lat, D.Ld_lon, D.Lw_lat, ref,
+                                    E_lat="wind", ki_lon=D.ki_lon, **kw),
+}
+OBSERVERS = [name for name in SS_KINDS if "Observer" in name]
+#: A gust pushing down harder than the rotors can lift for two seconds, and some wind.
+GUST = lambda t: (0.5, -8.0 if 1.0 < t < 3.0 else 0.0, 0.02)  # noqa: E731
+#: A vehicle whose rotors do not limit anything, so an unstable loop diverges at once.
+UNLIMITED = P.replace(f_max=1e9)
+
+
+def assert_same_state_space_state(a, b) -> None:
+    assert a._last == b._last and a._u == b._u
+    for loop_a, loop_b in ((a.lon, b.lon), (a.lat, b.lat)):
+        assert (loop_a._u_cmd, loop_a._u_I) == (loop_b._u_cmd, loop_b._u_I)
+        if loop_a.integ is not None:
+            assert_same_pid_state(loop_a.integ, loop_b.integ)
+    if a._observer:
+        assert (a._xi, a._first, a._fb) == (b._xi, b._first, b._fb)
+        np.testing.assert_array_equal(a.xhat, b.xhat)
+
+
+@pytest.mark.parametrize("vehicle", VEHICLES.values(), ids=VEHICLES.keys())
+@pytest.mark.parametrize("anti_windup", ["clamp", "back-calculation", False])
+@pytest.mark.parametrize("kind", SS_KINDS)
+def test_state_space_saturated_flies_the_same_both_ways(kind, anti_windup, vehicle):
+    make = SS_KINDS[kind]
+    fast, _, a, b = fly_both(lambda: make(HARD, anti_windup=anti_windup), vehicle,
+                             disturbance=GUST)
+    assert fast.saturated.any()  # the integrators' anti-windup acts
+    assert_same_state_space_state(a, b)
+
+
+@pytest.mark.parametrize("kind", OBSERVERS)
+def test_observers_with_noise_fly_the_same_both_ways(kind):
+    fast, _, a, b = fly_both(lambda: SS_KINDS[kind](SOFT), UNBALANCED,
+                             noise=(0.01, 0.01, 0.002), rng=5,
+                             disturbance=lambda t: (0.1, 0.2 * (t > 2.0), 0.0))
+    assert fast.y.shape == (len(fast.t), 3)
+    assert_same_state_space_state(a, b)
+
+
+@pytest.mark.parametrize("kind", SS_KINDS)
+def test_state_space_unsaturated_without_log_flies_the_same_both_ways(kind):
+    fast, *_ = fly_both(lambda: SS_KINDS[kind]((0.2, 0.3)), log=False)
+    assert not fast.saturated.any() and fast.log == {}
+
+
+def test_state_feedback_with_noise_still_says_it_needs_the_state():
+    ctl = SS_KINDS["StateFeedback"]((0.0, 0.0))
+    assert ctl._flight([0.0, 0.01], False, True) is None  # flown by its __call__
+    with pytest.raises(ValueError, match="needs the full state"):
+        simulate(P, ctl, 1.0, noise=(0.01, 0.01, 0.01))
+
+
+# ------------------------------------------------------------------------ divergence
+def diverging(make, vehicle=P, **kwargs):
+    """Return the two SimulationDiverged errors of the fast and the plain flight."""
+    errors = []
+    for ctl in (make(), Contract(make())):
+        with pytest.raises(SimulationDiverged) as info:
+            simulate(vehicle, ctl, 20.0, **kwargs)
+        errors.append(info.value)
+    fast, plain = errors
+    assert str(fast) == str(plain)
+    assert fast.t == plain.t
+    assert_same_bytes(fast.x, plain.x, "x")
+    return fast
+
+
+@pytest.mark.parametrize("vehicle", [UNLIMITED, UNLIMITED.replace(ml=0.3)],
+                         ids=["balanced", "unbalanced"])
+def test_an_unstable_loop_closure_diverges_at_the_same_time_both_ways(vehicle):
+    bad = dataclasses.replace(GAINS, kp_theta=-GAINS.kp_theta)
+    error = diverging(lambda: SuccessiveLoopClosure(P, bad, (1.0, 1.0)), vehicle)
+    assert "simulation diverged" in str(error)
+
+
+@pytest.mark.parametrize("noise", [None, (0.01, 0.01, 0.001)], ids=["state", "noise"])
+def test_an_unstable_observer_diverges_at_the_same_time_both_ways(noise):
+    # the vehicle stays near hover while the estimate runs away: the command is refused
+    error = diverging(lambda: ObserverFeedback(P, D.K_lon, D.K_lat, D.L_lon, -D.L_lat, (1, 1),
+                                               xhat0=XHAT0), noise=noise)
+    assert "ObserverFeedback diverged" in str(error)
+    assert error.x.shape == ((3,) if noise else (6,))  # what the controller was given
+
+
+@pytest.mark.parametrize("scale, message", [(-1e3, "simulation diverged"),
+                                            (-1e4, "StateFeedback diverged")])
+def test_unstable_state_feedback_diverges_at_the_same_time_both_ways(scale, message):
+    # the plant first, or the command (> 1e9 N) first
+    error = diverging(lambda: StateFeedback(P, D.K_lon, scale * D.K_lat, (1.0, 1.0)), UNLIMITED)
+    assert message in str(error)
+
+
+def test_a_non_finite_command_is_refused_the_same_both_ways():
+    huge = dataclasses.replace(GAINS, kp_theta=1e308)  # the pitch PID has no limits
+    errors = []
+    for ctl in (SuccessiveLoopClosure(P, huge, (100.0, 0.0)),
+                Contract(SuccessiveLoopClosure(P, huge, (100.0, 0.0)))):
+        with pytest.raises(ValueError, match="non-finite rotor forces") as info:
+            simulate(P, ctl, 1.0)
+        errors.append(str(info.value))
+    assert errors[0] == errors[1]
+
+
+# ---------------------------------------------------------------------- the plant step
+def reference_rk4_step(k, x, f_l, f_r, dist, dt):
+    """The classical RK4 step on lists from dynamics._accelerations, in the stepper's order."""
+
+    def f(s):
+        acc = dynamics._accelerations(math.sin(s[2]), math.cos(s[2]), s[3], s[5], f_l, f_r, k,
+                                      *dist)
+        return [s[3], s[4], s[5], *acc]
+
+    k1 = f(x)
+    k2 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k1, strict=True)])
+    k3 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k2, strict=True)])
+    k4 = f([xi + dt * ki for xi, ki in zip(x, k3, strict=True)])
+    return tuple(xi + dt / 6.0 * (a + 2.0 * (b + c) + d)
+                 for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=True))
+
+
+def random_cases(seed: int, n: int = 200):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        x = rng.normal(0.0, [3, 3, 1.5, 2, 2, 3]).tolist()
+        f_l, f_r = rng.uniform(0.0, 12.0, 2).tolist()
+        dist = rng.normal(0.0, [0.5, 0.5, 0.05]).tolist() if rng.random() < 0.5 else [0.0] * 3
+        yield x, f_l, f_r, dist
+
+
+@pytest.mark.parametrize("vehicle", [UNBALANCED, P], ids=["unbalanced", "balanced"])
+def test_the_general_rk4_step_is_the_classical_step_of_the_plant(vehicle):
+    k = dynamics._Constants(vehicle)
+    step = dynamics._rk4_stepper_general(k, 0.01)
+    for x, f_l, f_r, dist in random_cases(1):
+        F, Qth = f_l + f_r, k.d * (f_r - f_l) + dist[2]
+        got = step(*x, F, Qth, dist[0], dist[1])
+        assert got == reference_rk4_step(k, x, f_l, f_r, dist, 0.01)
+
+
+def test_the_balanced_rk4_step_equals_the_general_one_for_equal_rotor_masses():
+    k = dynamics._Constants(P)
+    assert k.a == 0.0
+    general = dynamics._rk4_stepper_general(k, 0.02)
+    balanced = dynamics._rk4_stepper_balanced(k, 0.02)
+    for x, f_l, f_r, dist in random_cases(2):
+        args = (*x, f_l + f_r, k.d * (f_r - f_l) + dist[2], dist[0], dist[1])
+        assert balanced(*args) == general(*args)  # == : an exact zero may differ in sign
+
+
+def test_simulate_picks_the_balanced_step_only_for_equal_rotor_masses():
+    assert dynamics._rk4_stepper(dynamics._Constants(P), 0.01).__qualname__.startswith(
+        "_rk4_stepper_balanced")
+    assert dynamics._rk4_stepper(dynamics._Constants(UNBALANCED), 0.01).__qualname__.startswith(
+        "_rk4_stepper_general")
+
+
+# ------------------------------------------------------------- signals, mixer, records
+EDGES = np.r_[np.arange(801) * 0.0125, [-3.7, -0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 7.5, 12.5]]
+
+
+@pytest.mark.parametrize("signal", [
+    signals.constant(-1.5),
+    signals.step(1.5, start=2.0, offset=-0.3),
+    signals.ramp(-0.7, start=4.0, offset=0.25),
+    signals.ramp(0.5, start=1.0, offset=-0.0),
+    signals.square(2.5, period=2.5, offset=3.0),
+    signals.sawtooth(1.3, period=1.5, offset=0.2),
+    signals.sine(0.7, period=3.3, offset=0.1),
+    -signals.sine(1.0, frequency=0.3) + 2 * signals.step(1.0, start=5.0) - 0.5,
+], ids=repr)
+def test_sampled_signals_are_the_scalar_calls_to_the_bit(signal):
+    samples = signal._samples(EDGES)
+    assert samples.shape == EDGES.shape
+    assert samples.tobytes() == np.array([signal(t) for t in EDGES.tolist()]).tobytes()
+
+
+def test_stack_rows_are_the_calls_at_each_time():
+    ref = signals.stack(signals.square(1.0, period=2.0), signals.ramp(0.3, start=1.0), 2.0)
+    rows = ref._rows(EDGES)
+    assert rows == [list(ref(t)) for t in EDGES.tolist()]
+
+
+def test_the_float_mixer_is_the_mixer_to_the_bit():
+    to_force_torque, to_rotor_forces = float_mixer(UNBALANCED)
+    rng = np.random.default_rng(4)
+    for a, b in rng.normal(0.0, 5.0, (200, 2)).tolist():
+        assert to_force_torque(a, b) == force_torque(a, b, UNBALANCED)
+        assert to_rotor_forces(a, b) == rotor_forces(a, b, UNBALANCED)
+
+
+def test_rows_array_is_numpy_array_of_the_rows():
+    rows = [(0.1 * i, -i, 2.5) for i in range(7)]
+    out = dynamics._rows_array(rows, 3)
+    assert_same_bytes(out, np.array(rows, dtype=float), "rows")
+
+
+def test_a_plain_controller_without_applied_or_log_flies_the_contract_path():
+    f = P.hover_rotor_forces
+    calls = []
+
+    def hover(t, y):
+        calls.append(type(y))
+        return f
+
+    res = simulate(P, hover, 0.05)
+    assert calls == [np.ndarray] * 6 and res.log == {}
+    np.testing.assert_array_equal(res.u, np.tile(f, (6, 1)))
