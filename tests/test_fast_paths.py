@@ -419,3 +419,66 @@ def test_a_plain_controller_without_applied_or_log_flies_the_contract_path():
     res = simulate(P, hover, 0.05)
     assert calls == [np.ndarray] * 6 and res.log == {}
     np.testing.assert_array_equal(res.u, np.tile(f, (6, 1)))
+
+
+# ------------------------------------------------------- who may fly the fast path
+class CommandFedObserver(ObserverFeedback):
+    """Chapter 13's wrong observer: fed the command, not the applied forces."""
+
+    def __call__(self, t, y):
+        self._commanded = super().__call__(t, y)
+        return self._commanded
+
+    def applied(self, t, u):
+        super().applied(t, self._commanded)
+
+
+class LoggingLess(SuccessiveLoopClosure):
+    def log(self):
+        return {"F": self._last[3]}
+
+
+class Renamed(SuccessiveLoopClosure):
+    """A subclass that overrides nothing flies the fast path."""
+
+
+def test_a_subclass_that_overrides_the_contract_flies_its_own_methods():
+    make = SS_KINDS["ObserverFeedback"]
+    wrong = CommandFedObserver(P, D.K_lon, D.K_lat, D.L_lon, D.L_lat, HARD)
+    assert wrong._flight([0.0, 0.01], True, True) is None
+    ran = simulate(P, wrong, T, disturbance=GUST)
+    plain = simulate(P, Contract(CommandFedObserver(P, D.K_lon, D.K_lat, D.L_lon, D.L_lat,
+                                                    HARD)), T, disturbance=GUST)
+    assert_same_results(ran, plain)
+    right = simulate(P, make(HARD), T, disturbance=GUST)
+    assert not np.array_equal(ran.log["xhat"], right.log["xhat"])  # the override mattered
+    only_F = simulate(P, LoggingLess(P, GAINS, HARD), 1.0)
+    assert list(only_F.log) == ["F"]
+
+
+def test_an_instance_with_its_own_hook_flies_its_methods():
+    ctl = SuccessiveLoopClosure(P, GAINS, HARD, ki_h=1.0)
+    seen = []
+    ctl.applied = lambda t, u: seen.append(u)
+    assert ctl._flight([0.0, 0.01], True, True) is None
+    simulate(P, ctl, 0.05)
+    assert len(seen) == 6
+
+
+def test_a_pid_subclass_is_flown_through_its_update():
+    class Doubled(PID):
+        def update(self, reference, measurement):
+            return 2.0 * super().update(reference, measurement)
+
+    ctl = SuccessiveLoopClosure(P, GAINS, HARD)
+    ctl.pitch = Doubled(GAINS.kp_theta, 0.0, GAINS.kd_theta, dt=0.01)
+    assert ctl._flight([0.0, 0.01], True, True) is None
+    ss = SS_KINDS["StateFeedback, integrators"](HARD)
+    ss.lon.integ = Doubled(0.0, -D.ki_lon, 0.0, dt=0.01)
+    assert ss._flight([0.0, 0.01], True, True) is None
+    assert SS_KINDS["StateFeedback, integrators"](HARD)._flight([0.0, 0.01], True, True)
+
+
+def test_a_subclass_that_overrides_nothing_flies_the_fast_path():
+    assert Renamed(P, GAINS, HARD)._flight([0.0, 0.01], True, True) is not None
+    fly_both(lambda: Renamed(P, GAINS, HARD))

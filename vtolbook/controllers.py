@@ -364,6 +364,18 @@ def _reference_samples(reference, times: list[float]) -> list | None:
     return None
 
 
+def _flies_as(obj, cls, names=("__call__", "applied", "log", "reset")) -> bool:
+    """Whether ``obj`` runs ``cls``'s own methods ``names``, so that a fast path may fly it.
+
+    A fast path reproduces those methods' arithmetic; a subclass that overrides one (chapter
+    13 feeds an observer the command instead of the applied forces) or an instance given
+    its own must be flown through its methods.
+    """
+    own = getattr(obj, "__dict__", {})
+    return all(getattr(type(obj), name) is getattr(cls, name) and name not in own
+               for name in names)
+
+
 class _Flight:
     """A controller's fast path for :func:`vtolbook.simulate`, from its ``_flight`` method.
 
@@ -496,13 +508,18 @@ class SuccessiveLoopClosure:
         return {"z_r": z_r, "h_r": h_r, "theta_r": theta_r, "F": F, "tau": tau,
                 "x_I_h": self.altitude._I, "x_I_z": self.position._I}
 
-    def _flight(self, times: list[float], state_measured: bool, log: bool) -> _Flight:
-        """Return this controller's fast path for :func:`vtolbook.simulate`.
+    def _flight(self, times: list[float], state_measured: bool, log: bool) -> _Flight | None:
+        """Return this controller's fast path for :func:`vtolbook.simulate`, or None.
 
         The arithmetic of :meth:`__call__`, :meth:`applied` and :meth:`log` on floats, the
         PIDs' state in closures (:meth:`PID._stepper`) and the reference evaluated for
         every sample before the flight; the state is written back when the flight ends.
+        None (fly the methods) if a subclass or the instance overrides one of them.
         """
+        pids = (self.altitude, self.position, self.pitch)
+        if not (_flies_as(self, SuccessiveLoopClosure)
+                and all(_flies_as(pid, PID, ("update", "applied")) for pid in pids)):
+            return None
         alt_update, alt_applied, alt_integrator, alt_save = self.altitude._stepper()
         pos_update, _, pos_integrator, pos_save = self.position._stepper()
         pitch_update, pitch_applied, _, pitch_save = self.pitch._stepper()
@@ -970,10 +987,17 @@ class _StateSpaceVTOL:
         """Return this controller's fast path for :func:`vtolbook.simulate`, or None.
 
         As :meth:`SuccessiveLoopClosure._flight`; None for full-state feedback given only
-        the outputs (flown by its ``__call__``, which says what is wrong).
+        the outputs (flown by its ``__call__``, which says what is wrong) and when a subclass
+        or the instance overrides a method the fast path reproduces.
         """
         observer = self._observer
         if not (observer or state_measured):
+            return None
+        kind = ObserverFeedback if observer else StateFeedback
+        integrators = [loop.integ for loop in (self.lon, self.lat) if loop.integ is not None]
+        if not (_flies_as(self, kind, ("__call__", "applied", "log", "reset", "_finish",
+                                       "_observe"))
+                and all(_flies_as(pid, PID, ("update", "applied")) for pid in integrators)):
             return None
         lon_command, lon_applied, lon_integrator, lon_save = self.lon._stepper()
         lat_command, lat_applied, lat_integrator, lat_save = self.lat._stepper()
