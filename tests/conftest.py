@@ -101,41 +101,6 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 def pytest_configure(config: pytest.Config) -> None:
     if not config.pluginmanager.has_plugin(PLUGIN_NAME):
         config.pluginmanager.register(ChapterPlugin(), PLUGIN_NAME)
-    if os.environ.get("MUTANT_UNDER_TEST") and not config.pluginmanager.has_plugin(
-            MutmutCacheReset.name):
-        config.pluginmanager.register(MutmutCacheReset(), MutmutCacheReset.name)
-
-
-class MutmutCacheReset:
-    """Empty the package's ``functools`` caches when mutmut runs (``make mutation``).
-
-    mutmut runs the tests in processes forked from one that has already run them, so a
-    cached result of the original code (the sympy derivation) would hide a mutant of a
-    cached function. Under a mutant (``MUTANT_UNDER_TEST=<name>``) the caches are emptied
-    once, before the first test; while mutmut records which tests call which function
-    (``=stats``), before every test, so that each test that needs the derivation is
-    recorded as calling it. Never active in ``make test``.
-    """
-
-    name = "vtolbook-mutmut-cache-reset"
-
-    @staticmethod
-    def clear() -> None:
-        import sys
-
-        for module_name, module in list(sys.modules.items()):
-            if module_name.split(".")[0] != "vtolbook" or module is None:
-                continue
-            for value in list(vars(module).values()):
-                if callable(getattr(value, "cache_clear", None)):
-                    value.cache_clear()
-
-    def pytest_sessionstart(self, session: pytest.Session) -> None:
-        self.clear()
-
-    def pytest_runtest_setup(self, item: pytest.Item) -> None:
-        if os.environ.get("MUTANT_UNDER_TEST") == "stats":
-            self.clear()
 
 
 def is_chapter(path: Path, rootpath: Path) -> bool:

@@ -59,3 +59,24 @@ def test_integer_inputs_give_float_forces():
     assert F.dtype == np.float64 and tau.dtype == np.float64
     f_l, f_r = rotor_forces(np.array([8, 6]), np.array([0, 0]), p)
     assert f_l.dtype == np.float64 and f_r.dtype == np.float64
+
+
+def test_sympy_numbers_give_floats():
+    """Numbers from the sympy derivation (chapter 3's equilibria) come back as plain floats.
+
+    A sympy number is neither a float nor an int, so it takes the array path: without
+    ``dtype=float`` there it would stay a sympy object through the arithmetic.
+    """
+    import sympy as sp
+
+    p = VTOLParams.controlbook()
+    for fl, fr in [(sp.Float(3.0), 5.0), (3.0, sp.Float(5.0)), (sp.Integer(3), sp.Integer(5))]:
+        F, tau = force_torque(fl, fr, p)
+        assert type(F) is float and type(tau) is float
+        assert (F, tau) == pytest.approx((8.0, 2.0 * p.d))
+    for F, tau in [(sp.Float(8.0), 2.0 * p.d), (8.0, sp.Float(2.0 * p.d)),
+                   (sp.Integer(8), sp.Integer(0))]:
+        f_l, f_r = rotor_forces(F, tau, p)
+        assert type(f_l) is float and type(f_r) is float
+        expected = ((float(F) - float(tau) / p.d) / 2, (float(F) + float(tau) / p.d) / 2)
+        assert (f_l, f_r) == pytest.approx(expected)

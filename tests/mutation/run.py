@@ -45,6 +45,10 @@ MUTMUT_VERSION = "3.8.1"
 #: Decorators without side effects, whose functions mutmut may copy (by the trailing name,
 #: so ``functools.cache`` and ``cache`` both match).
 COPYABLE_DECORATORS = frozenset({"property", "cache"})
+#: Of those, the caches: they go on the copies (the original and each mutant), not on the
+#: trampoline, so that every call passes the trampoline and is recorded (see
+#: :func:`patch_mutmut`).
+CACHE_DECORATORS = frozenset({"cache"})
 #: Calls whose first argument only labels a sympy.physics.mechanics object (a frame, point,
 #: body): mutating that string ("N" -> "XXNXX") changes no result, so it is not mutated.
 LABEL_CALLS = frozenset({"ReferenceFrame", "orientnew", "Point", "locatenew", "RigidBody",
@@ -112,17 +116,197 @@ def patch_mutmut() -> None:
     def function_trampoline_arrangement(function, mutants, class_name):
         if not _copyable(function):
             return arrange(function, mutants, class_name)
-        # the copies (original and mutants) are plain functions; the trampoline keeps the
-        # decorator outside mutmut's own
         bare = function.with_changes(decorators=[])
         declarations, methods, assignments, names = arrange(bare, mutants, class_name)
-        trampoline = methods[0]
-        methods = [trampoline.with_changes(
-            decorators=[*function.decorators, *trampoline.decorators])] + list(methods[1:])
-        return declarations, methods, assignments, names
+        trampoline, copies = methods[0], list(methods[1:])
+        if _decorator_name(function.decorators[0]) in CACHE_DECORATORS:
+            # the trampoline stays bare and each copy gets its own cache: every call is
+            # recorded, the original's results are cached once for all the forked mutant
+            # runs, and a mutant's cache starts empty in its own process
+            copies = [copy.with_changes(decorators=function.decorators) for copy in copies]
+        else:
+            # a property: the copies are plain functions, the trampoline keeps the
+            # decorator outside mutmut's own
+            trampoline = trampoline.with_changes(
+                decorators=[*function.decorators, *trampoline.decorators])
+        return declarations, [trampoline, *copies], assignments, names
 
     fm.MutationVisitor._skip_node_and_children = skip_node_and_children
     fm.function_trampoline_arrangement = function_trampoline_arrangement
+    _patch_caches_and_passes()
+
+
+# ------------------------------------------------------------------- caches and passes
+#: Set by :func:`_patch_caches_and_passes`: whether this process collected the stats
+#: afresh (then the clean pass is redundant), and ``{function: cached functions above it}``.
+_RUN = {"stats_collected": False, "cached_above": {}}
+
+
+def cached_functions() -> set[str]:
+    """Mangled names (``vtolbook.mechanics.x_derivation``) of the mutated cached functions.
+
+    Read from the sources listed in ``only_mutate``: a function (or method) whose only
+    decorator is one of :data:`CACHE_DECORATORS`.
+    """
+    import ast
+    import fnmatch
+    import tomllib
+
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mutmut"]
+    names = set()
+    for path in sorted(ROOT.glob("vtolbook/**/*.py")):
+        relative = path.relative_to(ROOT).as_posix()
+        if not any(fnmatch.fnmatch(relative, p) for p in config.get("only_mutate", ["*"])):
+            continue
+        module = relative.removesuffix(".py").replace("/", ".")
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        scopes = [(None, tree.body)] + [(node.name, node.body) for node in tree.body
+                                         if isinstance(node, ast.ClassDef)]
+        for class_name, body in scopes:
+            for node in body:
+                if not isinstance(node, ast.FunctionDef) or len(node.decorator_list) != 1:
+                    continue
+                decorator = node.decorator_list[0]
+                while isinstance(decorator, ast.Call):
+                    decorator = decorator.func
+                name = getattr(decorator, "attr", getattr(decorator, "id", ""))
+                if name in CACHE_DECORATORS:
+                    prefix = f"x\u01c1{class_name}\u01c1" if class_name else "x_"
+                    names.add(f"{module}.{prefix}{node.name}")
+    return names
+
+
+def propagate_cached_calls(tests_by_function: dict, callers_by_function: dict,
+                           cached: set[str]) -> dict[str, set[str]]:
+    """Give every function below a cached one the tests of the cached one; return the ancestry.
+
+    The caches of the original functions are not emptied between the tests of the stats
+    pass (the sympy derivation would run again for every test that needs it), so a test
+    that meets a cached result reaches the cached function's trampoline but none of the
+    functions it called the first time. Those tests would reach them with an empty cache,
+    as they have under a mutant of one of them (see :class:`CacheReset`), so they are added
+    to each function reachable from the cached one through the call edges mutmut recorded
+    (``callers_by_function``: function -> the mutated functions it was called from).
+
+    Returns ``{function: the cached functions it lies below}``, for functions that lie
+    below at least one.
+    """
+    callees: dict[str, set[str]] = defaultdict(set)
+    for function, callers in callers_by_function.items():
+        for caller in callers:
+            if caller:
+                callees[caller].add(function)
+    cached_above: dict[str, set[str]] = defaultdict(set)
+    for top in cached:
+        seen, todo = set(), list(callees.get(top, ()))
+        while todo:
+            function = todo.pop()
+            if function in seen:
+                continue
+            seen.add(function)
+            todo.extend(callees.get(function, ()))
+        for function in seen:
+            cached_above[function].add(top)
+            tests_by_function[function] |= set(tests_by_function.get(top, ()))
+    return dict(cached_above)
+
+
+def _patch_caches_and_passes() -> None:
+    """The cache-aware stats pass, no redundant clean pass, and the per-mutant cache reset."""
+    import mutmut.__main__ as mm
+    from mutmut.runners.harness import PytestRunner
+    from mutmut.state import state
+    from mutmut.stats import save_stats
+    from mutmut.workers.isolation import ForkRunner
+
+    run_stats_collection = mm.run_stats_collection
+
+    def run_stats_collection_marked(runner, tests=None):
+        run_stats_collection(runner, tests)
+        _RUN["stats_collected"] = True
+
+    collect_or_load_stats = mm.collect_or_load_stats
+
+    def collect_or_load_stats_propagated(runner, **kwargs):
+        collect_or_load_stats(runner, **kwargs)
+        _RUN["cached_above"] = propagate_cached_calls(
+            state().tests_by_mangled_function_name, state().function_dependencies,
+            cached_functions())
+        save_stats()
+
+    run_clean_tests = ForkRunner.run_clean_tests
+
+    def run_clean_tests_unless_done(self, tests):
+        # the stats pass has just run these tests on the same code and failed on any test
+        # that failed; a second run (minutes) would only repeat it
+        return 0 if _RUN["stats_collected"] else run_clean_tests(self, tests)
+
+    execute_pytest = PytestRunner.execute_pytest
+
+    def execute_pytest_with_reset(self, params, **kwargs):
+        kwargs["plugins"] = [*kwargs.get("plugins", ()), CacheReset()]
+        return execute_pytest(self, params, **kwargs)
+
+    mm.run_stats_collection = run_stats_collection_marked
+    mm.collect_or_load_stats = collect_or_load_stats_propagated
+    ForkRunner.run_clean_tests = run_clean_tests_unless_done
+    PytestRunner.execute_pytest = execute_pytest_with_reset
+
+
+class CacheReset:
+    """pytest plugin: the package's caches, emptied where a result could hide a mutant.
+
+    mutmut runs each mutant's tests in a process forked from the one that ran the stats
+    pass, so the caches hold what the original code computed.
+
+    * Caches of functions mutmut does not mutate (``functools.lru_cache`` in
+      ``controllers`` and ``design``) are emptied before every test of the stats pass (so
+      each test is recorded reaching what the cached function calls) and once before a
+      mutant's tests.
+    * The mutated cached functions (the sympy derivation in ``mechanics``) keep their
+      original results, except those that lie above the mutant's function: the stats pass
+      recorded which (:func:`propagate_cached_calls`); only those are emptied, once, before
+      the mutant's tests. A mutant of a cached function has a cache of its own, empty.
+    """
+
+    @staticmethod
+    def _caches():
+        """Yield ``(name, function)`` for every cached function of the package."""
+        for module_name, module in list(sys.modules.items()):
+            if module is None or module_name.split(".")[0] != "vtolbook":
+                continue
+            namespaces = [vars(module)] + [vars(v) for v in vars(module).values()
+                                           if isinstance(v, type)
+                                           and v.__module__ == module_name]
+            for namespace in namespaces:
+                for value in list(namespace.values()):
+                    if callable(getattr(value, "cache_clear", None)):
+                        yield f"{module_name}.{value.__name__}", value
+
+    def _clear(self, mutant: str) -> None:
+        if mutant == "stats":
+            above = set()
+        else:
+            function = mutant.partition("__mutmut_")[0]
+            above = {f"{name}__mutmut_orig" for name in _RUN["cached_above"].get(function, ())}
+        for name, function in self._caches():
+            if "__mutmut_" not in name or name in above:
+                function.cache_clear()
+
+    @staticmethod
+    def _mutant() -> str:
+        from mutmut.mutation.trampoline import get_mutant_under_test
+
+        return get_mutant_under_test()
+
+    def pytest_sessionstart(self, session) -> None:
+        mutant = self._mutant()
+        if "__mutmut_" in mutant:
+            self._clear(mutant)
+
+    def pytest_runtest_setup(self, item) -> None:
+        if self._mutant() == "stats":
+            self._clear("stats")
 
 
 # ------------------------------------------------------------------------------- report
@@ -170,9 +354,15 @@ def show(mutant: str, path: Path) -> str:
                      and not line.startswith(("---", "+++")))
 
 
-def report() -> int:
-    """Print the score per module and every unexplained survivor; return the exit status."""
+def report(modules: list[str] | None = None) -> int:
+    """Print the score per module and every unexplained survivor; return the exit status.
+
+    ``modules`` (``["forces", ...]``): only these modules' mutants.
+    """
     statuses, paths = mutant_statuses()
+    if modules:
+        wanted = {_module_name(m) for m in modules}
+        statuses = {n: s for n, s in statuses.items() if module_of(n) in wanted}
     if not statuses:
         print("no mutmut results in mutants/: run `make mutation` first")
         return 2
@@ -231,14 +421,51 @@ def _score(c: Counter) -> float:
     return c["killed"] / relevant if relevant else 1.0
 
 
+def _module_name(module: str) -> str:
+    """``forces`` or ``vtolbook.forces`` -> ``vtolbook.forces``."""
+    return module if module.startswith("vtolbook.") else f"vtolbook.{module}"
+
+
+def restrict_to_modules(modules: list[str]) -> None:
+    """Make mutmut run only the mutants of these modules, keeping the results it has.
+
+    (mutmut's own filter, mutant names or globs on its command line, runs every matching
+    mutant again even if it has a result.)
+    """
+    import mutmut.__main__ as mm
+
+    wanted = {_module_name(m) for m in modules}
+    collect = mm.collect_source_file_mutation_data
+
+    def collect_in_modules(*, mutant_names):
+        mutants, by_path = collect(mutant_names=mutant_names)
+        if not mutant_names:
+            mutants = [m for m in mutants if module_of(m[1]) in wanted]
+        return mutants, by_path
+
+    mm.collect_source_file_mutation_data = collect_in_modules
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--report", action="store_true", help="only report the last run")
     parser.add_argument("--max-children", type=int, default=2, help="parallel mutant runs")
-    parser.add_argument("mutants", nargs="*", help="only these mutants (names or globs)")
+    parser.add_argument("--module", action="append", default=[], metavar="NAME",
+                        help="only this module's mutants (params, forces, ...; repeatable); "
+                             "their results are kept and the run continues where it stopped")
+    parser.add_argument("mutants", nargs="*",
+                        help="only these mutants (names or globs), run again even if they "
+                             "have a result")
     args = parser.parse_args(argv)
+    known = set(_core_modules())
+    unknown = [m for m in args.module if _module_name(m) not in known]
+    if unknown:
+        parser.error(f"--module {unknown[0]!r} is not mutated; choose from "
+                     f"{', '.join(sorted(m.split('.')[-1] for m in known))}")
     if not args.report:
         patch_mutmut()
+        if args.module:
+            restrict_to_modules(args.module)
         from mutmut.__main__ import cli
 
         try:
@@ -247,7 +474,15 @@ def main(argv: list[str] | None = None) -> int:
         except SystemExit as stop:  # mutmut exits on its own errors
             if stop.code:
                 return int(stop.code)
-    return report()
+    return report(args.module)
+
+
+def _core_modules() -> list[str]:
+    """The modules ``only_mutate`` lists (``vtolbook.forces``, ...)."""
+    import tomllib
+
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mutmut"]
+    return [p.removesuffix(".py").replace("/", ".") for p in config["only_mutate"]]
 
 
 if __name__ == "__main__":
