@@ -3,6 +3,7 @@
 Usage (from the repository root, with the ``mutation`` extra installed)::
 
     .venv/bin/python tests/mutation/run.py [--max-children N]   # mutate, test, report
+    .venv/bin/python tests/mutation/run.py --module forces       # one module (repeatable)
     .venv/bin/python tests/mutation/run.py --report              # report the last run only
 
 Configuration is ``[tool.mutmut]`` in ``pyproject.toml`` (which modules, which tests);
@@ -19,11 +20,18 @@ and a copied decorator may
 have side effects. In this package the physics sits in ``@property`` getters
 (``VTOLParams.inertia``, ``hover_rotor_forces`` ...) and the sympy derivation in
 ``@functools.cache`` functions, which mutmut would silently leave out. Both decorators are
-free of side effects, so this wrapper lets mutmut mutate them: the decorator stays on the
+free of side effects, so this wrapper lets mutmut mutate them: ``@property`` stays on the
 trampoline (the function mutmut puts in place of the original, which dispatches to the
-active mutant) and is dropped from the copies. Caches are emptied by ``tests/conftest.py``
-when mutmut runs (see ``_mutmut_cache_reset`` there), so a mutant is never masked by a
-result the original code cached.
+active mutant) and is dropped from the copies; ``@functools.cache`` goes on each copy, so
+that every call passes the trampoline and is recorded. The original's cached results
+(the derivation takes seconds) are kept from the stats pass into every mutant's process,
+except those a mutant could change (:class:`CacheReset`), so a mutant is never masked by
+a result the original code cached.
+
+Speed (``make mutation`` must fit in 30 minutes on 2 cores): the stats pass does not
+re-derive the equations for every test (:func:`propagate_cached_calls`), mutmut's second
+pass over the clean code is skipped after a stats pass (it ran the same tests on the same
+code), and only the unit tests of the core run (``[tool.mutmut]``).
 
 The patch touches mutmut internals, so the ``mutation`` extra pins mutmut's version; the
 wrapper refuses to run with another version rather than give a wrong score.
