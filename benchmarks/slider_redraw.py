@@ -18,6 +18,8 @@ Two parts, each comparing against baselines in the same run:
    backend's tight PNG of the returned figure, or ``show_png``'s ``savefig``). A panel
    whose timed moves were not all blits (its ``draw`` touches a static artist, so the
    figure went stale and was redrawn whole) is flagged ``FULL REDRAWS``.
+   ``--all-controls`` also steps every other slider of each panel, one row per slider
+   (the goal is per panel and per control; the first slider's row is unchanged).
 
 Goals (issue 9, kernel side, quiet process): <= 10 ms per move for Part I panels
 (chapters 1-6), <= 40 ms for the design panels of Parts II-IV (chapters 7 and later).
@@ -211,10 +213,16 @@ def naive_move(panel: vw.Panel):
     return move
 
 
-def time_panel(panel: vw.Panel, moves: int) -> dict:
-    # the first slider of the panel (a panel may open with a toggle or a dropdown)
-    name, control = next((n, c) for n, c in panel._controls.items()
-                         if all(hasattr(c, a) for a in ("min", "max", "step")))
+def slider_controls(panel: vw.Panel) -> list[str]:
+    """The names of a panel's sliders, in order (a panel may also hold toggles, dropdowns)."""
+    return [n for n, c in panel._controls.items()
+            if all(hasattr(c, a) for a in ("min", "max", "step"))]
+
+
+def time_panel(panel: vw.Panel, moves: int, name: str | None = None) -> dict:
+    """Time ``moves`` steps of the slider ``name`` (default: the panel's first slider)."""
+    name = slider_controls(panel)[0] if name is None else name
+    control = panel._controls[name]
     start = control.value
     values = slider_values(control, moves)
 
@@ -247,6 +255,8 @@ def main() -> int:
     parser.add_argument("--moves", type=int, default=20)
     parser.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
                         help="time by this process's CPU time (default) or the wall clock")
+    parser.add_argument("--all-controls", action="store_true",
+                        help="also step every other slider of each panel (one row each)")
     args = parser.parse_args()
     CLOCK["fn"] = time.process_time if args.clock == "cpu" else time.perf_counter
     failed = False
@@ -267,7 +277,8 @@ def main() -> int:
     chapters = sorted((ROOT / "notebooks").glob("[0-9][0-9]-*.md"))
     if args.chapters:
         chapters = [c for c in chapters if any(c.name.startswith(s) for s in args.chapters)]
-    print(f"\n2. every chapter's panels: one move of the first slider, median of {args.moves}")
+    which = "every slider" if args.all_controls else "the first slider"
+    print(f"\n2. every chapter's panels: one move of {which}, median of {args.moves}")
     slow_panels = 0
     print(f"   {'chapter':26s} {'first slider':28s} {'panel':>7s} {'draw':>6s} "
           f"{'blit':>5s} {'interact':>8s} {'ratio':>6s}  goal")
@@ -279,15 +290,18 @@ def main() -> int:
             recorder.close()
         goal = 10.0 if int(chapter.name[:2]) <= 6 else 40.0
         for panel in recorder.panels:
-            r = time_panel(panel, args.moves)
-            ok = r["panel_ms"] <= goal
-            failed |= not ok
-            full_redraws = r["full_draws"] > 0
-            slow_panels += full_redraws
-            print(f"   {chapter.name[:26]:26s} {r['label'][:28]:28s} {r['panel_ms']:6.1f}  "
-                  f"{r['draw_ms']:5.1f} {100 * r['blit_share']:4.0f}% {r['naive_ms']:8.1f} "
-                  f"{r['naive_ms'] / r['panel_ms']:5.1f}x  {'ok' if ok else 'MISSED'} "
-                  f"(<= {goal:g} ms)" + ("  FULL REDRAWS" if full_redraws else ""))
+            names = slider_controls(panel)
+            for k, name in enumerate(names if args.all_controls else names[:1]):
+                r = time_panel(panel, args.moves, name)
+                ok = r["panel_ms"] <= goal
+                failed |= not ok
+                full_redraws = r["full_draws"] > 0
+                slow_panels += full_redraws
+                where = chapter.name[:26] if k == 0 else "  same panel"
+                print(f"   {where:26s} {r['label'][:28]:28s} {r['panel_ms']:6.1f}  "
+                      f"{r['draw_ms']:5.1f} {100 * r['blit_share']:4.0f}% {r['naive_ms']:8.1f} "
+                      f"{r['naive_ms'] / r['panel_ms']:5.1f}x  {'ok' if ok else 'MISSED'} "
+                      f"(<= {goal:g} ms)" + ("  FULL REDRAWS" if full_redraws else ""))
     print("   panel: the change callback (draw + render + widget update); draw: draw() alone; "
           "blit: share of the timed moves that only blitted")
     if slow_panels:
