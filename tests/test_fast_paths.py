@@ -482,3 +482,98 @@ def test_a_pid_subclass_is_flown_through_its_update():
 def test_a_subclass_that_overrides_nothing_flies_the_fast_path():
     assert Renamed(P, GAINS, HARD)._flight([0.0, 0.01], True, True) is not None
     fly_both(lambda: Renamed(P, GAINS, HARD))
+
+
+# ------------------------------------------------------------ small fleets, one by one
+FLEET = [P, UNBALANCED, P.perturbed(0.2, rng=3)]
+
+
+def test_a_small_fleet_is_one_simulate_per_vehicle_to_the_bit():
+    assert len(FLEET) < dynamics.FLEET_BATCH_MIN
+    ctl = SuccessiveLoopClosure(P, GAINS, SOFT, ki_h=0.5, ki_z=-0.01)
+    kwargs = dict(noise=(0.01, 0.01, 0.002), disturbance=lambda t: (0.1, -0.2 * (t > 1), 0.0),
+                  reference=SOFT, x0=[0.1, 0.2, 0, 0, 0, 0])
+    fleet = dynamics.simulate_fleet(FLEET, ctl, 3.0, rng=9, **kwargs)
+    gens = np.random.default_rng(9).spawn(len(FLEET))
+    for run, v, gen in zip(fleet, FLEET, gens, strict=True):
+        assert run.params is v
+        assert_same_results(run, simulate(v, ctl, 3.0, rng=gen, **kwargs))
+
+
+def test_a_fleet_of_the_threshold_flies_the_batch_path(monkeypatch):
+    ctl = SuccessiveLoopClosure(P, GAINS, SOFT)
+    twins = []
+    real = SuccessiveLoopClosure.batch
+    monkeypatch.setattr(SuccessiveLoopClosure, "batch",
+                        lambda self, n: twins.append(n) or real(self, n))
+    dynamics.simulate_fleet(FLEET, ctl, 0.1)
+    assert twins == []
+    monkeypatch.setattr(dynamics, "FLEET_BATCH_MIN", len(FLEET))
+    dynamics.simulate_fleet(FLEET, ctl, 0.1)
+    assert twins == [len(FLEET)]
+
+
+class Scripted:
+    """A controller whose k-th flight (k-th reset) raises SimulationDiverged at sample 5."""
+
+    dt = 0.01
+
+    def __init__(self, raising):
+        self.raising, self.flights = raising, -1
+
+    def _flight(self, times, state_measured, log):
+        return None  # has a fast path in name only: small fleets fly one by one
+
+    def batch(self, n):  # pragma: no cover - small fleets do not use it
+        raise AssertionError("the batch path was used")
+
+    def reset(self):
+        self.flights += 1
+
+    def __call__(self, t, y):
+        if self.flights in self.raising and t >= 0.05 - 1e-12:
+            raise SimulationDiverged(f"scripted at t = {t:.3f} s", t=t, x=np.asarray(y))
+        return P.hover_rotor_forces
+
+
+#: vehicle 1 starts 0.45 m inside the limit at 10 m/s: the plant diverges in the step from
+#: t = 0.04 s to 0.05 s, which the batch path notices at sample 5, before any command
+RUNAWAY = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+X0 = np.array([RUNAWAY, [1e6 - 0.45, 0, 0, 10.0, 0, 0], RUNAWAY])
+
+
+@pytest.mark.parametrize("raising, named, message", [
+    ({0, 2}, 1, "vehicle 1 diverged between t = 0.040 s and t = 0.050 s: its state became"),
+    ({2}, 1, "vehicle 1 diverged between t = 0.040 s and t = 0.050 s: its state became"),
+    (set(), 1, "vehicle 1 diverged between t = 0.040 s and t = 0.050 s: its state became"),
+])
+def test_a_small_fleet_reports_the_plant_first_at_a_sample(raising, named, message):
+    """At sample 5 the plant of vehicle 1 has diverged and vehicles 0, 2 raise: 1 is named."""
+    lossless = [P.replace(mu=0.0)] * 3
+    with pytest.raises(SimulationDiverged) as info:
+        dynamics.simulate_fleet(lossless, Scripted(raising), 1.0, x0=X0)
+    assert str(info.value).startswith(message)
+    assert info.value.t == pytest.approx(0.04)
+    np.testing.assert_array_equal(info.value.x[3], 10.0)
+
+
+def test_a_small_fleet_names_the_first_controller_to_diverge():
+    with pytest.raises(SimulationDiverged, match=r"^vehicle 0: scripted at t = 0.050 s$"):
+        dynamics.simulate_fleet([P] * 3, Scripted({0, 2}), 1.0)
+    with pytest.raises(SimulationDiverged, match=r"^vehicle 2: scripted at t = 0.050 s$"):
+        dynamics.simulate_fleet([P] * 3, Scripted({2}), 1.0)
+
+
+def test_a_small_fleet_reports_a_divergence_as_the_batch_path(monkeypatch):
+    bad = dataclasses.replace(GAINS, kp_theta=-GAINS.kp_theta)
+    fleet = [UNLIMITED, UNLIMITED.replace(f_max=1e8), UNLIMITED.replace(mu=0.3)]
+    errors = []
+    for threshold in (dynamics.FLEET_BATCH_MIN, 1):  # one by one, then the batch path
+        monkeypatch.setattr(dynamics, "FLEET_BATCH_MIN", threshold)
+        with pytest.raises(SimulationDiverged) as info:
+            dynamics.simulate_fleet(fleet, SuccessiveLoopClosure(P, bad, (1.0, 1.0)), 20.0,
+                                    x0=[0, 0, 0.01, 0, 0, 0])
+        errors.append(info.value)
+    alone, batch = errors
+    assert str(alone) == str(batch) and alone.t == batch.t
+    np.testing.assert_allclose(alone.x, batch.x, rtol=1e-9)

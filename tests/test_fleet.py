@@ -4,7 +4,15 @@ import numpy as np
 import pytest
 from test_state_space import Design
 
-from vtolbook import SimulationDiverged, VTOLParams, design, signals, simulate, simulate_fleet
+from vtolbook import (
+    SimulationDiverged,
+    VTOLParams,
+    design,
+    dynamics,
+    signals,
+    simulate,
+    simulate_fleet,
+)
 from vtolbook.controllers import (
     DisturbanceObserverFeedback,
     ObserverFeedback,
@@ -15,6 +23,18 @@ from vtolbook.forces import rotor_forces
 
 P = VTOLParams.controlbook()
 D = Design(P)
+
+
+@pytest.fixture(autouse=True)
+def _batch_path(monkeypatch):
+    """Fly every fleet here on the batch path, however small.
+
+    Small fleets of vtolbook's controllers are flown one vehicle at a time; that path is
+    tested in tests/test_fast_paths.py.
+    """
+    monkeypatch.setattr(dynamics, "FLEET_BATCH_MIN", 1)
+
+
 REF = signals.stack(signals.square(1.0, period=12.0, offset=1.0), signals.step(1.0, start=1.0))
 VEHICLES = [P.perturbed(0.2, rng=k) for k in range(6)] + [
     VTOLParams(mc=1.1, Jc=0.005, mr=0.3, ml=0.2, d=0.32, mu=0.12, f_max=10.0)]

@@ -82,6 +82,12 @@ INPUT_NAMES = ("f_l", "f_r")
 #: A state component beyond this magnitude (m, rad, m/s, rad/s) counts as diverged.
 DIVERGENCE_LIMIT = 1e6
 
+#: :func:`simulate_fleet` flies fewer vehicles than this one at a time with :func:`simulate`
+#: when the controller has a fast path: a batch step costs about as much as 20 single ones
+#: whatever the number of vehicles (a 20 s fleet of one: 350 ms against 18 ms alone, load 10;
+#: as fast as one flight per vehicle at 11 vehicles for the observers, 20 for the others).
+FLEET_BATCH_MIN = 16
+
 
 class SimulationDiverged(RuntimeError):
     """Raised when a simulated trajectory becomes NaN or leaves any plausible range.
@@ -537,13 +543,15 @@ def simulate(
                     and -lim < zd < lim and -lim < hd < lim and -lim < thd < lim):
                 ti = times[i]
                 last_state = np.array(X[-1])
-                raise SimulationDiverged(
+                error = SimulationDiverged(
                     f"simulation diverged between t = {ti:.3f} s and t = {ti + dt:.3f} s: the "
                     f"state became NaN or exceeded {lim:g} (m, rad, m/s or rad/s); last finite "
                     f"state {np.array2string(last_state, precision=3)}. Check the "
                     "controller's gains and signs.",
                     t=ti, x=last_state,
                 )
+                error._in_plant = True  # for simulate_fleet's report (not the controller's)
+                raise error
     finally:
         flight.close()
     X_arr = _rows_array(X, 6)
@@ -725,8 +733,11 @@ def simulate_fleet(
     called once per vehicle. A controller with a ``batch(n)`` method (every controller of
     :mod:`vtolbook.controllers`) is flown on all vehicles at once, its arithmetic and the
     plant's RK4 step vectorized over the vehicles; the results equal those of
-    :func:`simulate` to rounding. Any other controller is flown by calling
-    :func:`simulate` for each vehicle in turn.
+    :func:`simulate` to rounding. A batch step costs about as much as 20 single ones,
+    however many vehicles fly, so a fleet of fewer than ``FLEET_BATCH_MIN`` (16) vehicles
+    with a controller of :mod:`vtolbook.controllers` is flown by :func:`simulate` one
+    vehicle at a time, which gives its runs exactly; so is any controller without
+    ``batch``.
 
     Parameters
     ----------
@@ -757,7 +768,8 @@ def simulate_fleet(
     ValueError
         As :func:`simulate`, and for an empty fleet or ``x0`` of the wrong shape.
     SimulationDiverged
-        If any vehicle diverges; the message names the vehicle's index and the time.
+        If any vehicle diverges; the message names the vehicle's index and the time (the
+        first vehicle to diverge, the lowest index among those diverging at one sample).
     """
     vehicles = list(vehicles)
     if not vehicles or not all(isinstance(v, VTOLParams) for v in vehicles):
@@ -776,11 +788,10 @@ def simulate_fleet(
             0 if rng is None else rng)
         gens = base.spawn(n_v)
     batch = getattr(control, "batch", None)
-    if batch is None:
-        return [simulate(v, control, t_final, x0=X0[k], dt=dt, reference=reference,
-                         disturbance=disturbance, noise=noise,
-                         rng=None if gens is None else gens[k], log=log)
-                for k, v in enumerate(vehicles)]
+    fast = getattr(control, "_flight", None) is not None
+    if batch is None or (fast and n_v < FLEET_BATCH_MIN):
+        return _fly_each(vehicles, control, t_final, X0, gens, dt=dt, reference=reference,
+                         disturbance=disturbance, noise=noise, log=log)
 
     _check_time(t_final, dt)
     _check_controller_dt(control, dt)
@@ -824,13 +835,8 @@ def simulate_fleet(
         ti = times[i]
         # a NaN fails the comparison, so this also catches NaN
         if i > 0 and not np.abs(S).max() < lim:
-            prev = X[i - 1]
             k = int(np.argmax(~(np.abs(Xi) < lim).all(axis=1)))
-            raise SimulationDiverged(
-                f"vehicle {k} diverged between t = {times[i - 1]:.3f} s and t = {ti:.3f} s: "
-                f"its state became NaN or exceeded {lim:g} (m, rad, m/s or rad/s); last "
-                f"finite state {np.array2string(prev[k], precision=3)}. Check the "
-                "controller's gains and signs.", t=times[i - 1], x=prev[k].copy())
+            raise _vehicle_diverged(k, times[i - 1], ti, X[i - 1][k].copy())
         if Y is None:
             y = Xi  # the batch controllers of vtolbook.controllers only read it
         else:
@@ -878,6 +884,42 @@ def simulate_fleet(
                              log={key: arr[:, k] for key, arr in logs.items()},
                              disturbance=D))
     return out
+
+
+def _vehicle_diverged(k: int, t0: float, t1: float, x: np.ndarray) -> SimulationDiverged:
+    """Return the error of a fleet whose vehicle ``k`` left the plausible range after ``t0``."""
+    return SimulationDiverged(
+        f"vehicle {k} diverged between t = {t0:.3f} s and t = {t1:.3f} s: its state became "
+        f"NaN or exceeded {DIVERGENCE_LIMIT:g} (m, rad, m/s or rad/s); last finite state "
+        f"{np.array2string(x, precision=3)}. Check the controller's gains and signs.",
+        t=t0, x=x)
+
+
+def _fly_each(vehicles, control, t_final, X0, gens, *, dt, **kwargs) -> list[SimResult]:
+    """Fly :func:`simulate` once per vehicle; report a divergence as the batch path does.
+
+    The batch path stops at the first sample at which a vehicle diverges (the plant checked
+    before the controller is called) and names the lowest such vehicle; so every vehicle is
+    flown here, and the earliest divergence in that order is raised, naming its vehicle
+    (with the batch path's message when it was the plant's).
+    """
+    runs, first = [], None
+    for k, v in enumerate(vehicles):
+        try:
+            runs.append(simulate(v, control, t_final, x0=X0[k], dt=dt,
+                                 rng=None if gens is None else gens[k], **kwargs))
+        except SimulationDiverged as error:
+            plant = getattr(error, "_in_plant", False)
+            # the batch path sees a plant divergence at the next sample, before any command
+            sample = round(error.t / dt) + plant
+            if first is None or (sample, not plant) < first[0]:
+                first = ((sample, not plant), k, error)
+    if first is not None:
+        (sample, in_controller), k, error = first
+        if in_controller:
+            raise SimulationDiverged(f"vehicle {k}: {error}", t=error.t, x=error.x) from error
+        raise _vehicle_diverged(k, error.t, sample * dt, error.x) from error
+    return runs
 
 
 class _FleetRK4:
