@@ -510,7 +510,8 @@ def test_pole_tolerance_from_both_sides(scale):
     B3 = [[0.0], [0.0], [1.0]]
     c = complex(-scale / 4, scale / 4)
     for poles in ([-scale, c, c.conjugate() + 0.5 * tol],
-                  [-scale, -scale / 2 + 0.5j * tol, -scale / 4]):
+                  [-scale, -scale / 2 + 0.5j * tol, -scale / 4],
+                  [-scale, -scale / 2 + 1j * tol, -scale / 4]):  # exactly at it: still real
         K = bass_gura(A3, B3, poles)
         assert K.dtype == float
         want = np.poly(poles).real
@@ -630,3 +631,13 @@ def test_reference_gain_zero_dc_tolerance_scales_with_B():
             else:
                 kr = reference_gain([[-1.0]], [[b]], C_r, [[0.0]])
                 assert kr == pytest.approx(1.0 / (factor * tol), rel=1e-12)
+
+
+def test_poles_as_a_column_or_row_are_read_flat():
+    plant = control.tf([2.0], [1.0, 0.0, 0.0])
+    flat = pd_gains(plant, [-1.0, -3.0])
+    assert pd_gains(plant, [[-1.0], [-3.0]]) == flat == pd_gains(plant, [[-1.0, -3.0]])
+    A4 = np.diag([1.0, 1.0, 1.0], 1)
+    B4 = [[0.0], [0.0], [0.0], [1.0]]
+    np.testing.assert_array_equal(bass_gura(A4, B4, [[-1.0, -2.0], [-3.0, -4.0]]),
+                                  bass_gura(A4, B4, [-1.0, -2.0, -3.0, -4.0]))
