@@ -641,3 +641,40 @@ def test_poles_as_a_column_or_row_are_read_flat():
     B4 = [[0.0], [0.0], [0.0], [1.0]]
     np.testing.assert_array_equal(bass_gura(A4, B4, [[-1.0, -2.0], [-3.0, -4.0]]),
                                   bass_gura(A4, B4, [-1.0, -2.0, -3.0, -4.0]))
+
+
+def test_a_conjugate_exactly_the_tolerance_away_is_a_partner():
+    tol = 1e-9  # for poles smaller than 1: 1e-9 max(1, max|p|)
+    q, r = complex(-2 * tol, 2 * tol), complex(-tol, -2 * tol)  # r - conj(q) = tol exactly
+    assert abs(r - q.conjugate()) == tol
+    g = pd_gains(control.tf([1.0], [1.0, 0.0, 0.0]), [q, r])
+    alpha1, alpha0 = np.poly([q, r]).real[1:]
+    assert (g.kp, g.kd) == (alpha0, alpha1)
+
+
+A_WIDE = [[0.0, 1.0, 0.0]]
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: controllability_matrix(A_WIDE, B2), "A must be square, got shape (1, 3)"),
+    (lambda: controllability_matrix(A2, [[1.0], [2.0], [3.0]]),
+     "B has shape (3, 1), expected (2, m)"),
+    (lambda: observability_matrix(A_WIDE, [[1.0, 0.0]]), "A must be square, got shape (1, 3)"),
+    (lambda: observability_matrix(A2, [[1.0, 0.0, 0.0]]), "C has shape (1, 3), expected (n, 2)"),
+    (lambda: observer_gain(A_WIDE, [[1.0, 0.0]], [-1.0, -2.0]),
+     "A must be square, got shape (1, 3)"),
+    (lambda: augment_integrator(A_WIDE, B2, [[1.0, 0.0]]), "A must be square, got shape (1, 3)"),
+    (lambda: augment_integrator(A2, [[1.0], [2.0], [3.0]], [[1.0, 0.0]]),
+     "B has shape (3, 1), expected (2, m)"),
+    (lambda: augment_integrator(A2, B2, [[1.0, 0.0, 0.0]]),
+     "C_r has shape (1, 3), expected (n, 2)"),
+    (lambda: observer_gain(A2, [[0.0, 1.0]], [-1.0, -2.0]),  # the velocity alone
+     "(A, C) is not observable: its observability matrix has rank 1, not 2, so the outputs "
+     "do not determine every state and not every observer pole can be placed"),
+    (lambda: observer_gain(np.diag([1.0, 1.0], 1), np.eye(3)[:2], [-5.0, -5.0, -5.0]),
+     "observer_gain: pole [-5] is repeated 3 times, but C has only 2 independent outputs; a "
+     "pole can be repeated at most that often (move the copies apart slightly)"),
+])
+def test_every_entry_point_names_its_inputs_in_full(call, message):
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        call()

@@ -143,3 +143,12 @@ def test_repr_is_the_code_that_builds_the_signal(sig):
     rebuilt = eval(repr(sig), vars(signals))
     assert repr(rebuilt) == repr(sig)
     np.testing.assert_allclose(rebuilt(T), sig(T), rtol=0, atol=1e-12)
+
+
+def test_a_falling_ramp_sampled_at_its_start_is_its_call_to_the_bit():
+    """At ``t == start`` a negative slope times 0 is -0.0; the call gives the offset plus
+    +0.0, and so must the samples a controller reads instead (offset -0.0 shows the sign)."""
+    r = signals.ramp(-0.7, start=4.0, offset=-0.0)
+    t = np.array([3.0, 4.0, 5.0])
+    assert r._samples(t).tobytes() == np.array([r(x) for x in t.tolist()]).tobytes()
+    assert not np.signbit(r._samples(t)[1])
