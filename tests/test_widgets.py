@@ -452,3 +452,30 @@ def test_text_metrics_equal_the_stock_metrics(props):
     for s in strings:
         assert cache.text_metrics(renderer, stock, s, prop, False) == stock(s, prop, False), s
     assert vw._plain_script("tilt 1°: θ₀ −μ/M ≤ 2") and not vw._plain_script("e\u0301")
+
+
+@needs_fast_text
+@pytest.mark.parametrize("props", [dict(size=12), dict(size=9, weight="bold"),
+                                   dict(size=10, family="monospace")])
+def test_word_by_word_layout_equals_the_whole_layout(props):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg, get_hinting_flag
+    from matplotlib.font_manager import FontProperties
+
+    renderer = FigureCanvasAgg(Figure(dpi=80)).get_renderer()
+    cache = TextCache()
+    prop = FontProperties(**props)
+    words = ["pitch", "(dotted:", "ends);", "3 s:", "-177°", "centre", "+12.3", "mm", "K =",
+             "0.123", "J", "−μ/M", "1/s", "tilt 1°:", "θ₀", "error", "AV", "To", "Wa", "y.",
+             "(", ")", "f", "ffi", "'", '"', "1", "7", "L", "Y", "T"]
+    rng = np.random.default_rng(3)
+    strings = [" ".join(rng.choice(words, size=rng.integers(2, 7))) for _ in range(300)]
+    strings += ["  double  spaces ", "T T", "A V", "Y .", "f f", "1 1"]
+    composed = 0
+    for s in strings:
+        font = renderer._prepare_font(prop)
+        whole = [(it.glyph_index, it.x, it.y) for it in font._layout(s, get_hinting_flag())]
+        cache._shaped.clear()
+        ours = [(it.glyph_index, it.x, it.y) for it in cache._shape(renderer, s, prop)[2]]
+        assert ours == whole, s
+        composed += any(type(it).__name__ == "_Glyph" for it in cache._shape(renderer, s, prop)[2])
+    assert composed > 200                  # most strings were put together from their words

@@ -69,6 +69,7 @@ import math
 import struct
 import traceback
 import zlib
+from collections import namedtuple
 from collections.abc import Callable
 from contextlib import contextmanager
 
@@ -187,6 +188,10 @@ def _merge_runs(pieces):
     return runs
 
 
+#: A glyph of a layout put together by TextCache (the fields of ft2font.LayoutItem it uses).
+_Glyph = namedtuple("_Glyph", "ft_object glyph_index x y")
+
+
 def _plain_script(s: str) -> bool:
     # Characters laid out left to right, one glyph each, no combining marks: Latin, Greek,
     # Cyrillic, and the punctuation, super/subscripts, arrows and maths symbols blocks.
@@ -236,6 +241,7 @@ class TextCache:
         self._glyphs: dict = {}
         self._shaped: dict = {}
         self._extents: dict = {}
+        self._safe: dict = {}
         self.hits = 0
         self.misses = 0
 
@@ -246,6 +252,7 @@ class TextCache:
         self._glyphs.clear()
         self._shaped.clear()
         self._extents.clear()
+        self._safe.clear()
 
     def install(self, renderer) -> None:
         """Make ``renderer`` (a ``RendererAgg``) draw its texts through this cache."""
@@ -322,19 +329,88 @@ class TextCache:
                 RendererAgg._draw_text_glyphs_and_boxes(renderer, gc, bx, by, box_angle,
                                                         (), boxes)
 
-    def _shape(self, renderer, s, prop):
+    def _shape(self, renderer, s, prop, compose=True):
         # The font, size and raqm layout of a plain string, as RendererAgg.draw_text (and
-        # the metrics below) compute them, kept for the next call with the same string.
+        # the metrics below) compute them, kept for the next call with the same string. A
+        # string of several words is put together from its words' layouts (see _compose).
         key = (s, type(prop), tuple(prop.__dict__.items()), renderer.dpi, get_hinting_flag())
         shaped = self._shaped.get(key)
         if shaped is None:
             font = renderer._prepare_font(prop)
-            shaped = (font, prop.get_size_in_points(),
-                      tuple(font._layout(s, flags=get_hinting_flag())))
-            if len(self._shaped) >= 64:
-                self._shaped.clear()
-            self._shaped[key] = shaped
+            size = prop.get_size_in_points()
+            items = None
+            if compose and " " in s.strip(" ") and _plain_script(s):
+                items = self._compose(renderer, font, size, s, prop)
+            if items is None:
+                font = renderer._prepare_font(prop)  # the words' layouts cleared it
+                items = tuple(font._layout(s, flags=get_hinting_flag()))
+            shaped = self._store(self._shaped, key, (font, size, items))
         return shaped
+
+    def _advance(self, renderer, font, size, item):
+        # (y_min, y_max, advance) of a laid-out glyph, 26.6 fixed point, as set_text sees it
+        load_flags = get_hinting_flag()
+        key = (item.ft_object, size, renderer.dpi, item.glyph_index, load_flags)
+        extent = self._extents.get(key)
+        if extent is None:
+            font.set_size(size, renderer.dpi)  # the fallback fonts' sizes with it
+            glyph = item.ft_object.load_glyph(item.glyph_index, load_flags)
+            extent = self._store(self._extents, key,
+                                 (glyph.bbox[1], glyph.bbox[3], glyph.horiAdvance))
+        return extent
+
+    def _space_safe(self, renderer, font, size, c, prop):
+        # Whether a space next to the character c is laid out as if each stood alone: the
+        # same glyphs, no kerning between them, on either side.
+        if not c:
+            return True
+        key = (c, type(prop), tuple(prop.__dict__.items()), renderer.dpi, get_hinting_flag())
+        safe = self._safe.get(key)
+        if safe is None:
+            alone = self._shape(renderer, c, prop, compose=False)[2]
+            space = self._shape(renderer, " ", prop, compose=False)[2]
+            before = self._shape(renderer, c + " ", prop, compose=False)[2]
+            after = self._shape(renderer, " " + c, prop, compose=False)[2]
+            safe = bool(alone) and len(space) == 1 and all(
+                it.glyph_index != 0 and it.y == 0 for it in alone + space)
+            if safe:
+                end = alone[-1].x + self._advance(renderer, font, size, alone[-1])[2] / 64
+                shift = self._advance(renderer, font, size, space[0])[2] / 64
+                safe = ([(it.glyph_index, it.x) for it in before]
+                        == [(it.glyph_index, it.x) for it in alone]
+                        + [(space[0].glyph_index, end)]
+                        and [(it.glyph_index, it.x) for it in after]
+                        == [(space[0].glyph_index, 0.0)]
+                        + [(it.glyph_index, it.x + shift) for it in alone])
+            self._safe[key] = safe
+        return safe
+
+    def _compose(self, renderer, font, size, s, prop):
+        # Lay a string out word by word: each word's raqm layout (cached: on a slider move
+        # most words of a title are the same), one space glyph between words. Exact where no
+        # character next to a space kerns with it or changes beside it (checked once per
+        # character, _space_safe); otherwise None, and the string is laid out whole.
+        space = self._shape(renderer, " ", prop, compose=False)[2]
+        if len(space) != 1:
+            return None
+        space_advance = self._advance(renderer, font, size, space[0])[2] / 64
+        words = s.split(" ")
+        items, pen = [], 0.0
+        for k, word in enumerate(words):
+            if k:
+                if not (self._space_safe(renderer, font, size, words[k - 1][-1:], prop)
+                        and self._space_safe(renderer, font, size, word[:1], prop)):
+                    return None
+                items.append(_Glyph(space[0].ft_object, space[0].glyph_index, pen, 0.0))
+                pen += space_advance
+            if word:
+                laid = self._shape(renderer, word, prop, compose=False)[2]
+                if not laid or any(it.glyph_index == 0 or it.y != 0 for it in laid):
+                    return None
+                items.extend(_Glyph(it.ft_object, it.glyph_index, pen + it.x, 0.0)
+                             for it in laid)
+                pen = items[-1].x + self._advance(renderer, font, size, laid[-1])[2] / 64
+        return tuple(items)
 
     def text_metrics(self, renderer, stock, s, prop, ismath):
         """Return a text's width, height and descent (pixels), as ``stock`` computes them.
@@ -351,19 +427,12 @@ class TextCache:
         if ismath or not s or not _plain_script(s):
             return stock(s, prop, ismath)
         font, size, items = self._shape(renderer, s, prop)
-        load_flags = get_hinting_flag()
         y_min, y_max = 32000, -32000  # 26.6 fixed point, as FreeType's bbox
         advance = 0.0
         for item in items:
             if item.glyph_index == 0 or item.y != 0:
                 return stock(s, prop, ismath)  # a missing glyph (set_text skips it), a mark
-            key = (item.ft_object, size, renderer.dpi, item.glyph_index, load_flags)
-            extent = self._extents.get(key)
-            if extent is None:
-                font.set_size(size, renderer.dpi)  # the fallback fonts' sizes with it
-                glyph = item.ft_object.load_glyph(item.glyph_index, load_flags)
-                extent = (glyph.bbox[1], glyph.bbox[3], glyph.horiAdvance)
-                self._store(self._extents, key, extent)
+            extent = self._advance(renderer, font, size, item)
             y_min, y_max = min(y_min, extent[0]), max(y_max, extent[1])
             advance = item.x + extent[2] / 64
         if y_min > y_max:
