@@ -25,17 +25,17 @@ is not animated, ``ax.cla()``) marks the figure stale, and the next move redraws
 background first: always correct, only slower.
 
 Texts are drawn through :data:`TEXT_CACHE` (:class:`TextCache`): the same pixels as
-matplotlib's own Agg path, but a text drawn before costs one blend, and a new string
-renders only the glyphs not met before. What a new string still costs is matplotlib's
-layout of it (twice: to measure it and to draw it), about 25 µs per character on a quiet
-machine, and a mathtext string (``$...$``) is parsed anew, several ms.
+matplotlib's own Agg path, but a text drawn before costs one blend, a new string renders
+only the glyphs not met before, and it is laid out once (matplotlib lays it out twice, to
+measure and to draw it) and word by word, so that only its new words (the number) cost
+raqm's layout, about 35 µs per character. A mathtext string (``$...$``) takes
+matplotlib's path: parsed anew for every new string, several ms.
 
 What makes a panel slow, and the cure:
 
-* **long animated texts**, a new string on every move (a 50-character title with a
-  number in it costs 1-2 ms, with ``$...$`` in it several): keep the words in a static
-  text (a title without ``animated=True``, an axis label) and animate only the number;
-  keep mathtext out of animated texts;
+* **animated texts with mathtext**, or long ones whose many words change: keep mathtext
+  out of animated texts (plain text, Unicode: θ, μ, ², −), and the words that do not
+  change in one text, so that a move changes only the number;
 * **changing a static artist** in ``draw``, e.g. ``set_color`` or ``set_text`` on an
   artist made without ``animated=True``, a limit, a tick: every move is then a full
   redraw (30-160 ms). Create what changes with ``animated=True``;
@@ -204,7 +204,8 @@ class TextCache:
     """Cache what Agg renders for text, so that an unchanged text costs one blend.
 
     Installed on a ``RendererAgg`` (:meth:`install`), it answers the renderer's
-    ``draw_text`` at three levels, each keyed on everything the stock rendering depends on:
+    ``draw_text`` and ``get_text_width_height_descent`` from levels keyed on everything
+    the stock rendering depends on:
 
     * **texts**: the string, its font properties, angle, position, antialiasing and the
       renderer's dpi and height give the finished bitmaps (one per run of glyphs whose inked
@@ -214,12 +215,17 @@ class TextCache:
       only moved is not laid out again;
     * **glyphs**: font, size, glyph index, transform and the glyph origin's fraction of a
       pixel (1/64) give the FreeType bitmap, so a new string renders only glyphs not seen at
-      that sub-pixel offset before.
+      that sub-pixel offset before;
+    * **shapes**: a plain string's raqm layout, shared by its metrics and its drawing, and
+      put together from its words' layouts where that is exact (:meth:`_compose`), so that
+      a title whose number changed lays out the number alone.
 
     The pixels are those of the stock path: FreeType renders a glyph translated by a whole
     number of pixels as the same bitmap shifted, and glyphs are pasted into one image only
-    where their inked pixels do not overlap (see ``tests/test_widgets.py``, which compares
-    both paths pixel for pixel). TeX text (``usetex``) takes the stock path.
+    where their inked pixels do not overlap, and a layout made of words equals the whole
+    string's where no character beside a space kerns with it (see ``tests/test_widgets.py``,
+    which compares pixels, metrics and layouts with the stock ones). TeX text
+    (``usetex``) and text with font features or a language set take the stock path.
 
     Parameters
     ----------
