@@ -59,6 +59,7 @@ The PID (Beard et al., *Introduction to Feedback Control using Design Studies*, 
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 
 import numpy as np
@@ -381,8 +382,10 @@ class _Flight:
 
     Closures over the controller's state, as ``vtolbook.dynamics._ContractFlight``
     describes: ``command(i, ...)``, ``applied(i, u)`` (or None), ``log_row()``, which
-    returns the values of ``keys`` (the keys of the controller's ``log()``) in order, and
-    ``close()``, which writes the state back to the controller object.
+    returns the values of the controller's ``log()`` as one flat tuple of floats, and
+    ``close()``, which writes the state back to the controller object. ``keys`` holds
+    ``(key, width)`` pairs: a log entry of width 1 is a number, one of width w a tuple of
+    w numbers.
     """
 
     __slots__ = ("command", "applied", "log_row", "keys", "close", "reads_outputs_only")
@@ -393,8 +396,14 @@ class _Flight:
 
     def log_arrays(self, rows: list[tuple]) -> dict[str, np.ndarray]:
         """Return :attr:`SimResult.log`: one array per key, the samples along axis 0."""
-        return {key: np.array(column, dtype=float)
-                for key, column in zip(self.keys, zip(*rows, strict=True), strict=True)}
+        width = sum(w for _, w in self.keys)
+        table = np.fromiter(itertools.chain.from_iterable(rows), dtype=float,
+                            count=width * len(rows)).reshape(len(rows), width)
+        out, j = {}, 0
+        for key, w in self.keys:
+            out[key] = table[:, j].copy() if w == 1 else table[:, j:j + w].copy()
+            j += w
+        return out
 
 
 def _check_params(params) -> VTOLParams:
@@ -561,7 +570,8 @@ class SuccessiveLoopClosure:
             self._last = last
 
         return _Flight(command, applied if unwind_altitude or unwind_pitch else None, log_row,
-                       ("z_r", "h_r", "theta_r", "F", "tau", "x_I_h", "x_I_z"), close,
+                       tuple((key, 1) for key in ("z_r", "h_r", "theta_r", "F", "tau",
+                                                  "x_I_h", "x_I_z")), close,
                        reads_outputs_only=True)
 
     def batch(self, n: int):
@@ -1064,23 +1074,23 @@ class _StateSpaceVTOL:
             if lat_applied is not None:
                 lat_applied(tau_tilde)
 
-        keys = ("z_r", "h_r", "F", "tau", "x_I")
+        keys = (("z_r", 1), ("h_r", 1), ("F", 1), ("tau", 1), ("x_I", 2))
         if not observer:
             def log_row():
-                return (*last, (lon_integrator(), lat_integrator()))
+                return (*last, lon_integrator(), lat_integrator())
         elif not self._disturbance:
-            keys += ("xhat",)
+            keys += (("xhat", 6),)
 
             def log_row():
-                return (*last, (lon_integrator(), lat_integrator()),
-                        (xi[nl], xi[0], xi[nl + 1], xi[nl + 2], xi[1], xi[nl + 3]))
+                return (*last, lon_integrator(), lat_integrator(),
+                        xi[nl], xi[0], xi[nl + 1], xi[nl + 2], xi[1], xi[nl + 3])
         else:
-            keys += ("xhat", "dhat")
+            keys += (("xhat", 6), ("dhat", 2))
 
             def log_row():
-                return (*last, (lon_integrator(), lat_integrator()),
-                        (xi[nl], xi[0], xi[nl + 1], xi[nl + 2], xi[1], xi[nl + 3]),
-                        (xi[2], xi[nl + 4]))
+                return (*last, lon_integrator(), lat_integrator(),
+                        xi[nl], xi[0], xi[nl + 1], xi[nl + 2], xi[1], xi[nl + 3],
+                        xi[2], xi[nl + 4])
 
         def close():
             lon_save()
