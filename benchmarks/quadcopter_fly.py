@@ -5,7 +5,8 @@ step in x and z, an initial estimation error of 0.5 m, 6 s at dt = 5 ms (1201 sa
 rotor clipped to [0, T_max]. Both step the plant and the observer exactly over each sample
 (the same matrix exponential); the baseline does it the way one would first write it: the
 command, the clip, the plant step and the observer step as separate numpy operations.
-``fly`` folds the plant, the observer and the next command into one product per sample.
+``fly`` folds the plant, the observer and the next command into one product per sample,
+and evaluates each stretch of samples over which the same rotors are clipped at once.
 Target: ``fly`` at least 1.5x faster, with the same trajectory. It also prints what one move
 of chapter 15's panel computes (two flights, and the gains when not cached) against the
 panel budget of 100 ms (printed, not enforced: it depends on the machine's load).

@@ -744,6 +744,87 @@ class QuadFlight:
         return self.x[:, STATE_NAMES.index(name)]
 
 
+# The fly loop, x_{k+1} = big @ (x_k with its commands clipped) + u_k, is affine between the
+# samples where the set of clipped rotors changes: for a constant reference a flight has a
+# handful of such pieces (6 to 11 in chapter 15's panel over 1201 samples), and each piece
+# is evaluated at once by doubling (x_{k+m+j} = A^m x_{k+j} + S_m, two products per doubling)
+# instead of one product per sample. The result equals the sample-by-sample loop to rounding
+# (tests/test_quadcopter_fast.py).
+_PIECE = 32                            # first look-ahead of a piece, samples (doubled as it holds)
+
+
+def _affine_fill(A: np.ndarray, e: np.ndarray, V: np.ndarray, k: int, H: int) -> int:
+    """Fill ``V[k+1 : k+H+1]`` with ``V[j+1] = A V[j] + e`` from ``V[k]``, by doubling.
+
+    Returns how many samples after ``k`` were filled: ``H``, or fewer if a power of ``A``
+    overflowed (a diverging loop; the caller steps the rest one sample at a time).
+    """
+    if H <= 0:
+        return 0
+    V[k + 1] = A @ V[k] + e
+    m, Am = 1, A
+    while m < H:
+        span = min(m, H - m)
+        offset = V[k + m] - Am @ V[k]                      # S_m = x_{k+m} - A^m x_k
+        block = V[k + m + 1:k + m + 1 + span]
+        np.matmul(V[k + 1:k + 1 + span], Am.T, out=block)
+        block += offset
+        m += span
+        if m < H:
+            with np.errstate(over="ignore", invalid="ignore"):
+                Am = Am @ Am
+            if not np.all(np.isfinite(Am)):
+                return m
+    return H
+
+
+def _clipped_loop(big, v, nxt, lo, hi, k0: int, V: np.ndarray) -> np.ndarray:
+    """Fill ``V[k0:]`` sample by sample from ``v``: clip the commands, one product, ``+ nxt[k]``."""
+    nz = big.shape[0] - _N_INPUTS
+    v = v.copy()
+    cmd = slice(nz, None)
+    for k in range(k0, V.shape[0]):                        # the hot loop: few numpy calls
+        V[k] = v
+        v[cmd] = np.minimum(np.maximum(v[cmd], lo), hi)
+        v = big @ v + nxt[k]
+    return V
+
+
+def _clipped_pieces(big, v0, u, lo, hi, steps: int) -> np.ndarray:
+    """Return the trajectory ``V`` (steps + 1, n) of ``v' = big @ clip(v) + u`` from ``v0``.
+
+    The commands are ``v[nz:]`` (the last four), ``u`` is constant; evaluated piece by piece
+    of constant clipping (see above).
+    """
+    n = big.shape[0]
+    nz = n - _N_INPUTS
+    V = np.empty((steps + 1, n))
+    V[0] = v0
+    k, horizon = 0, _PIECE
+    gam = big[:, nz:]
+    while k < steps:
+        c = V[k, nz:]
+        low, high = c < lo, c > hi
+        A_P = big.copy()
+        A_P[:, nz + np.flatnonzero(low | high)] = 0.0      # a clipped rotor's command is a constant
+        e = u + gam @ np.where(low, lo, np.where(high, hi, 0.0))
+        H = min(horizon, steps - k)
+        filled = _affine_fill(A_P, e, V, k, H)
+        C = V[k + 1:k + 1 + filled, nz:]
+        changed = np.flatnonzero(np.any(((C < lo) != low) | ((C > hi) != high), axis=1))
+        if changed.size:                                   # V[k + 1 + j] is right, not beyond
+            k += 1 + int(changed[0])
+            horizon = _PIECE
+        elif filled < H:                                   # diverging: sample by sample
+            nxt = np.zeros((steps + 1, n))
+            nxt[:-1] = u
+            return _clipped_loop(big, V[k + filled], nxt, lo, hi, k + filled, V)
+        else:
+            k += H
+            horizon *= 2
+    return V
+
+
 def fly(params: QuadParams, K, N, reference, t_final: float, *, L=None, x0=None, xhat0=None,
         dt: float = 1e-3, saturate: bool = True) -> QuadFlight:
     """Fly the state-feedback design with each rotor's total thrust clipped to ``[0, T_max]``.
@@ -775,6 +856,15 @@ def fly(params: QuadParams, K, N, reference, t_final: float, *, L=None, x0=None,
         Controller period, s.
     saturate : bool, optional
         ``False`` flies the linear design without the rotor limit (for comparison).
+
+    Notes
+    -----
+    With a constant reference the loop is affine between the samples where the set of
+    clipped rotors changes, and each such stretch is evaluated at once (by doubling) rather
+    than one sample at a time: chapter 15's 6 s flight at ``dt = 5 ms`` has 6 to 11
+    stretches in its 1201 samples and flies in about a fifth of the time. The result equals
+    the sample-by-sample loop to rounding (about 1e-13 of the largest state). A reference
+    that is a function of ``t`` is flown one sample at a time.
     """
     p = _params(params)
     sys = model(p)
@@ -821,24 +911,25 @@ def fly(params: QuadParams, K, N, reference, t_final: float, *, L=None, x0=None,
     gain = np.zeros((_N_INPUTS, nz))
     gain[:, est] = K                                       # T_cmd = N r - gain w
     feed = r @ N.T                                         # N r at each sample
-    ws = np.empty((steps + 1, nz))
     if saturate:
         # v = (w, T_cmd): with s = clip(T_cmd), w' = Phi w + Gam s and
         # T_cmd' = N r' - gain w', so one product per step advances both
         big = np.block([[Phi, Gam], [-gain @ Phi, -gain @ Gam]])
-        nxt = np.zeros((steps + 1, nz + _N_INPUTS))
-        nxt[:-1, nz:] = feed[1:]
-        v = np.concatenate([w, feed[0] - gain @ w])
-        cmd_part = slice(nz, nz + _N_INPUTS)
-        for k in range(steps + 1):                         # the hot loop: few numpy calls
-            ws[k] = v[:nz]
-            v[cmd_part] = np.minimum(np.maximum(v[cmd_part], lo), hi)
-            v = big @ v + nxt[k]
+        v0 = np.concatenate([w, feed[0] - gain @ w])
+        if callable(reference):
+            nxt = np.zeros((steps + 1, nz + _N_INPUTS))
+            nxt[:-1, nz:] = feed[1:]
+            ws = _clipped_loop(big, v0, nxt, lo, hi, 0, np.empty((steps + 1, v0.size)))[:, :nz]
+        else:
+            ws = _clipped_pieces(big, v0, np.concatenate([np.zeros(nz), feed[0]]), lo, hi,
+                                 steps)[:, :nz]
     else:                                                  # linear: one product per step
         Phi_cl, drive = Phi - Gam @ gain, feed @ Gam.T
-        for k in range(steps + 1):
-            ws[k] = w
-            w = Phi_cl @ w + drive[k]
+        ws = np.empty((steps + 1, nz))
+        ws[0] = w
+        done = 0 if callable(reference) else _affine_fill(Phi_cl, drive[0], ws, 0, steps)
+        for k in range(done, steps):
+            ws[k + 1] = Phi_cl @ ws[k] + drive[k]
     if not np.all(np.isfinite(ws)):
         k = int(np.argmax(~np.all(np.isfinite(ws), axis=1)))
         raise FloatingPointError(f"fly: the state became non-finite at t = {t[k]:.3g} s")
