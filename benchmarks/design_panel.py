@@ -17,8 +17,10 @@ Targets (issue 5 §3, issue 6 §3), kernel side, on the 2-core machine:
   :func:`vtolbook.simulate_fleet` (vectorized over the vehicles); the baseline is one
   :func:`vtolbook.simulate` per vehicle.
 
-Run: ``.venv/bin/python benchmarks/design_panel.py [--repeat N]``. Prints medians, the
-ratios, and the load average; exits with status 1 if a target is missed. On a machine
+Run: ``.venv/bin/python benchmarks/design_panel.py [--repeat N]``. Prints medians of this
+process's CPU time (what a quiet machine's wall clock shows), the ratios, and the load
+average; exits with status 1 if a target is missed. ``simulate_speed.py`` times each
+controller kind's flight against the code before the fast paths. On a machine
 loaded by other work the times are not the machine's: the script also times a yardstick,
 the numpy-array RK4 loop of ``simulate_speed.py`` over 10 s (64 ms on the quiet 2-core
 machine, a fifth of that script's 319 ms), and prints each figure scaled by it as well.
@@ -160,14 +162,14 @@ def naive_panel(make, fly):
 
 
 def yardstick() -> float:
-    """Best of 3 runs of simulate_speed's numpy-array RK4 loop over 10 s, s."""
+    """Best of 3 runs of simulate_speed's numpy-array RK4 loop over 10 s, CPU s."""
     p = VTOLParams.controlbook()
     control = simulate_speed.make_controller(p)
     best = np.inf
     for _ in range(3):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         simulate_speed.baseline(p, control, 10.0, DT)
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best
 
 
@@ -175,9 +177,9 @@ def median_time(fn, values, repeat: int) -> float:
     times = []
     for _ in range(repeat):
         for v in values:
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             fn(v)
-            times.append(time.perf_counter() - t0)
+            times.append(time.process_time() - t0)
     return statistics.median(times)
 
 
@@ -226,12 +228,12 @@ def main(argv=None) -> int:
     ctl = SuccessiveLoopClosure(P, gains, REF, ki_h=0.05, ki_z=-0.002)
     best_fleet, best_loop = np.inf, np.inf
     for _ in range(args.repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fleet = simulate_fleet(vehicles, ctl, T_FINAL, dt=DT)
-        best_fleet = min(best_fleet, time.perf_counter() - t0)
-    t0 = time.perf_counter()
+        best_fleet = min(best_fleet, time.process_time() - t0)
+    t0 = time.process_time()
     loop = [simulate(v, ctl, T_FINAL, dt=DT) for v in vehicles]
-    best_loop = time.perf_counter() - t0
+    best_loop = time.process_time() - t0
     diff = max(float(np.max(np.abs(a.x - b.x))) for a, b in zip(fleet, loop, strict=True))
     print(f"{N_FLEET} perturbed vehicles (alpha = 0.2), 20 s each, successive loop closure")
     print(f"  one simulate per vehicle  : {ms(best_loop)}")
@@ -242,12 +244,12 @@ def main(argv=None) -> int:
     # the fixed cost of a batch step, against one simulate: a fleet of one
     best_one, best_sim = np.inf, np.inf
     for _ in range(args.repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         simulate_fleet(vehicles[:1], ctl, T_FINAL, dt=DT)
-        best_one = min(best_one, time.perf_counter() - t0)
-        t0 = time.perf_counter()
+        best_one = min(best_one, time.process_time() - t0)
+        t0 = time.process_time()
         simulate(vehicles[0], ctl, T_FINAL, dt=DT)
-        best_sim = min(best_sim, time.perf_counter() - t0)
+        best_sim = min(best_sim, time.process_time() - t0)
     steps = int(round(T_FINAL / DT))
     print(f"  one fleet step, {N_FLEET} vehicles: {1e6 * best_fleet / steps:6.1f} us [scaled "
           f"{1e6 * best_fleet * scale / steps:6.1f} us]; before the in-place batch "
