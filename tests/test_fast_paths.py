@@ -577,3 +577,40 @@ def test_a_small_fleet_reports_a_divergence_as_the_batch_path(monkeypatch):
     alone, batch = errors
     assert str(alone) == str(batch) and alone.t == batch.t
     np.testing.assert_allclose(alone.x, batch.x, rtol=1e-9)
+
+
+def test_a_small_fleet_of_a_batch_controller_without_a_fast_path_flies_the_batch():
+    """Only vtolbook's controllers are flown one by one: another's twin may differ from it."""
+
+    class Twinned:
+        dt = 0.01
+        twins = []
+
+        def batch(self, n):
+            self.twins.append(n)
+            return self
+
+        def reset(self):
+            pass
+
+        def __call__(self, t, Y):
+            return rotor_forces(np.full(len(Y), 9.0), np.zeros(len(Y)), P)
+
+    ctl = Twinned()
+    runs = dynamics.simulate_fleet([P, UNBALANCED], ctl, 0.05)
+    assert ctl.twins == [2] and np.all(runs[1].u == 4.5)
+
+
+def test_a_contract_log_must_be_a_new_dict_at_every_sample():
+    entry = {"a": 1.0}
+
+    class Lazy:
+        def __call__(self, t, y):
+            return P.hover_rotor_forces
+
+        def log(self):
+            return entry
+
+    with pytest.raises(ValueError, match="returned the same dict object twice"):
+        simulate(P, Lazy(), 0.05)
+    assert simulate(P, Lazy(), 0.05, log=False).log == {}
