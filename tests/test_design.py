@@ -131,6 +131,11 @@ def test_pd_gains_unnormalized_denominator():
     g1 = pd_gains(control.tf([2.0], [3.0, 0.0, 0.0]), (-1.0, -2.0))
     g2 = pd_gains(control.tf([1.0 / 1.5], [1.0, 0.0, 0.0]), (-1.0, -2.0))
     assert (g1.kp, g1.kd) == pytest.approx((g2.kp, g2.kd))
+    # with damping and stiffness too: 4 / (2 s^2 + 6 s + 10) is 2 / (s^2 + 3 s + 5)
+    g3 = pd_gains(control.tf([4.0], [2.0, 6.0, 10.0]), (-4.0, -5.0))
+    g4 = pd_gains(control.tf([2.0], [1.0, 3.0, 5.0]), (-4.0, -5.0))
+    assert (g3.kp, g3.kd) == pytest.approx((g4.kp, g4.kd), rel=1e-12)
+    assert (g4.kp, g4.kd) == pytest.approx(((20.0 - 5.0) / 2.0, (9.0 - 3.0) / 2.0))
 
 
 def test_pd_gains_is_frozen():
@@ -542,6 +547,7 @@ def test_pd_gains_plant_errors_in_full(plant, message):
 @pytest.mark.parametrize("num, den, degrees", [
     ([1.0, 1.0], [1.0, 0.0, 0.0], (1, 2)),
     ([0.0, 2.0, 1.0, 1.0], [0.0, 1.0, 0.0, 0.0, 0.0], (2, 3)),  # leading zeros dropped
+    ([2.0, 0.0], [1.0, 1.0, 0.0], (1, 2)),  # 2 s: a zero at s = 0 is a zero, not dropped
 ])
 def test_pd_gains_names_the_degrees_on_one_line(num, den, degrees):
     plant = control.tf(num, den)

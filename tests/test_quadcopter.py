@@ -690,3 +690,33 @@ def test_fly_follows_a_reference_function(design):
         flight.state("theta")
     integers = q.fly(q.QuadParams(), K, N, lambda t: (0, 0, 1), 0.01)
     assert integers.reference.dtype == np.float64
+
+
+def test_affine_fill_of_no_samples_writes_nothing():
+    """``_affine_fill(..., H=0)`` fills nothing, not even the next row (here there is none:
+    a one-row trajectory, as a flight of no steps has)."""
+    A, e = np.eye(3), np.ones(3)
+    V = np.full((1, 3), 2.0)
+    assert q._affine_fill(A, e, V, 0, 0) == 0
+    np.testing.assert_array_equal(V, 2.0)
+    W = np.zeros((2, 3))
+    assert q._affine_fill(A, e, W, 0, 0) == 0
+    np.testing.assert_array_equal(W, 0.0)
+
+
+def test_an_overflowing_power_in_the_fast_path_is_handled_without_warnings():
+    """A mode of |eigenvalue| 10 that the flight never excites overflows the doubling's
+    powers of a long piece; fly falls back to the loop there, and numpy must not warn about
+    an overflow the code expects (the user would see a RuntimeWarning for a sound flight)."""
+    import warnings
+
+    big = np.diag([10.0] + [0.5] * 5)
+    v0, u = np.r_[0.0, np.ones(5)], np.r_[0.0, 0.1 * np.ones(5)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        V = q._clipped_pieces(big, v0, u, -np.inf, np.inf, 2000)
+        A = big[1:, 1:]
+        filled = q._affine_fill(big, u, np.zeros((2001, 6)), 0, 2000)
+    assert filled < 2000                       # the powers overflowed before the end
+    assert np.all(np.isfinite(V)) and np.all(V[:, 0] == 0.0)
+    np.testing.assert_allclose(V[-1, 1:], np.linalg.solve(np.eye(5) - A, u[1:]), rtol=1e-12)
