@@ -458,6 +458,8 @@ A2, B2 = [[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]]
     (lambda: bass_gura(A2, [[0.0], [np.nan]], [-1, -2]), "B has non-finite entries"),
     (lambda: bass_gura(A2, [[0.0], [1.0], [2.0]], [-1, -2]),
      "B has shape (3, 1), expected (2, m)"),
+    (lambda: bass_gura(A2, np.ones((3, 2)), [-1, -2]),  # the shape first, then one input
+     "B has shape (3, 2), expected (2, m)"),
     (lambda: observer_gain(A2, [[1.0, 0.0, 0.0]], [-1, -2]),
      "C has shape (1, 3), expected (n, 2)"),
     (lambda: reference_gain(A2, B2, [[1.0, 0.0]], [[1.0, 1.0, 1.0]]),
