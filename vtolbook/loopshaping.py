@@ -47,9 +47,9 @@ import control
 import numpy as np
 import scipy.signal
 
-from vtolbook.controllers import SuccessiveLoopClosure
+from vtolbook.controllers import SuccessiveLoopClosure, _flies_as, _Flight, _reference_samples
 from vtolbook.design import SLCGains, successive_loop_closure
-from vtolbook.forces import force_torque, rotor_forces
+from vtolbook.forces import float_mixer, force_torque, rotor_forces
 from vtolbook.params import VTOLParams
 
 __all__ = [
@@ -551,3 +551,61 @@ class ShapedLoops:
     def log(self) -> dict[str, float]:
         """Return ``h_f`` (m), ``F_tilde`` (N) and ``theta_r`` (rad)."""
         return {"h_f": self._last[0], "F_tilde": self._last[1], "theta_r": self._last[2]}
+
+    def _flight(self, times: list[float], state_measured: bool, log: bool) -> _Flight | None:
+        """Return this controller's fast path for :func:`vtolbook.simulate`, or None.
+
+        The arithmetic of :meth:`__call__`, :meth:`applied` and :meth:`log` on floats (the
+        protocol of ``vtolbook.controllers._Flight``), the reference evaluated for every
+        sample before the flight and the PD cascade flown by its own fast path: the same
+        numbers to the bit (``tests/test_loopshaping_fast.py``). None (fly the methods) if a
+        subclass or the instance overrides one of them, or the cascade has no fast path.
+        """
+        if not _flies_as(self, ShapedLoops, ("__call__", "applied", "log", "reset", "_step")):
+            return None
+        shaped = self._shaped_lateral
+        lateral = None if shaped else self.lateral._flight(times, state_measured, False)
+        if not shaped and lateral is None:
+            return None
+        to_force_torque, to_rotor_forces = float_mixer(self.params)
+        step, nan = ShapedLoops._step, math.nan
+        reference, samples = self.reference, _reference_samples(self.reference, times)
+        c, xc, f, xf = self._c, self._xc, self._f, self._xf
+        if shaped:
+            ct, xt, cz, xz, fz, xfz = self._ct, self._xt, self._cz, self._xz, self._fz, self._xfz
+        else:
+            lat_command, lat_applied = lateral.command, lateral.applied
+        F_e, tau_e = self.F_e, self.tau_e
+        last = self._last
+
+        def command(i, z, h, theta, *_):
+            nonlocal last
+            if samples is None:
+                z_r, h_r = (float(v) for v in reference(times[i]))
+            else:
+                z_r, h_r = samples[i]
+            theta_r = nan
+            if shaped:
+                if fz is not None:
+                    z_r = step(fz, xfz, z_r)
+                theta_r = step(cz, xz, z_r - z)
+                tau = tau_e + step(ct, xt, theta_r - theta)
+            else:
+                _, tau = to_force_torque(*lat_command(i, z, h, theta))
+            if f is not None:
+                h_r = step(f, xf, h_r)
+            F_tilde = step(c, xc, h_r - h)
+            last = (h_r, F_tilde, theta_r)
+            return to_rotor_forces(F_e + F_tilde, tau)
+
+        def log_row():
+            return last
+
+        def close():
+            self._last = last
+            if lateral is not None:
+                lateral.close()
+
+        return _Flight(command, None if shaped or lat_applied is None else lat_applied,
+                       log_row if log else None,
+                       (("h_f", 1), ("F_tilde", 1), ("theta_r", 1)), close, True)
