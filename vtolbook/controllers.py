@@ -257,7 +257,8 @@ class PID:
 
         ``update(r, y)`` and ``applied(u)`` are :meth:`update` and :meth:`applied` for
         floats, the same operations in the same order (so the same numbers to the bit),
-        starting from the PID's present state; ``integrator()`` is :attr:`integrator`;
+        starting from the PID's present state (``applied`` is None where :meth:`applied`
+        does nothing: no integral gain or no anti-windup); ``integrator()`` is :attr:`integrator`;
         ``save()`` writes their state back to the PID. The controllers' fast paths
         (``_flight``) fly with them: a closure reads and writes its state faster than an
         object does.
@@ -307,9 +308,7 @@ class PID:
                     unwind(u)
             return u
 
-        def applied(u):
-            if unwinds:
-                unwind(u)
+        applied = unwind if unwinds else None  # else :meth:`applied` does nothing
 
         def integrator():
             return integ
@@ -777,7 +776,7 @@ class _Loop:
         :meth:`command_from` and :meth:`applied` with the state in closures, the same
         operations in the same order (see :meth:`PID._stepper`); ``integrator()`` is the
         integrator's state (0.0 without one), ``applied`` is None without an integrator
-        (it would do nothing), and ``save()`` writes the state back.
+        that unwinds (it would do nothing), and ``save()`` writes the state back.
         """
         kr, integ = self.kr, self.integ
         u_cmd, u_I = self._u_cmd, self._u_I
@@ -802,6 +801,9 @@ class _Loop:
 
             def applied(u):
                 int_applied(u_I - (u_cmd - u))
+
+            if int_applied is None:  # the integrator does not unwind
+                applied = None
 
         def save():
             self._u_cmd, self._u_I = u_cmd, u_I
@@ -1074,6 +1076,14 @@ class _StateSpaceVTOL:
             if lat_applied is not None:
                 lat_applied(tau_tilde)
 
+        last_applied = None
+        if not observer and lon_applied is None and lat_applied is None:
+            # nothing reads the applied forces during the flight: remember the last ones,
+            # for the state the controller is left in (_u, as applied() leaves it)
+            def applied(i, u):  # noqa: F811
+                nonlocal last_applied
+                last_applied = u
+
         keys = (("z_r", 1), ("h_r", 1), ("F", 1), ("tau", 1), ("x_I", 2))
         if not observer:
             def log_row():
@@ -1095,7 +1105,11 @@ class _StateSpaceVTOL:
         def close():
             lon_save()
             lat_save()
-            self._last, self._u = last, u_prev
+            if last_applied is not None:
+                F, tau = force_torque(*last_applied)
+                self._last, self._u = last, (F - F_e, tau - tau_e)
+            else:
+                self._last, self._u = last, u_prev
             if observer:
                 self._xi, self._first, self._fb = xi, first, fb
 
