@@ -148,3 +148,19 @@ def test_affine_fill_is_the_recursion():
         np.testing.assert_allclose(V[1:H + 2], expected, rtol=1e-12, atol=1e-12)
         np.testing.assert_array_equal(V[H + 2], 0.0)           # nothing written beyond
     assert q._affine_fill(A, e, np.zeros((2, 5)), 0, 0) == 0
+
+
+def test_the_step_matrix_is_kept_per_matrix():
+    """fly's matrix exponential is computed once per (plant, observer, dt): the same matrix
+    gives the same read-only array, another matrix its own exponential."""
+    rng = np.random.default_rng(7)
+    M = 0.1 * rng.standard_normal((6, 6))
+    first = q._expm(M)
+    assert q._expm(M.copy()) is first and not first.flags.writeable
+    np.testing.assert_array_equal(first, scipy.linalg.expm(M))
+    other = q._expm(2 * M)
+    assert other is not first
+    np.testing.assert_array_equal(other, scipy.linalg.expm(2 * M))
+    for k in range(70):                                           # the cache stays bounded
+        q._expm(M + k)
+    assert len(q._EXPM_CACHE) <= 64

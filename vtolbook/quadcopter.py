@@ -744,6 +744,26 @@ class QuadFlight:
         return self.x[:, STATE_NAMES.index(name)]
 
 
+_EXPM_CACHE: dict[bytes, np.ndarray] = {}
+
+
+def _expm(M: np.ndarray) -> np.ndarray:
+    """Return ``scipy.linalg.expm(M)`` (read-only), kept for the last 64 matrices.
+
+    A panel flies the same plant, observer and ``dt`` on most moves; one expm of the 20 x 20
+    matrix costs 0.03-40 ms (the most when OpenBLAS's threads wait for a loaded machine's
+    cores).
+    """
+    key = M.tobytes() + bytes(str(M.shape), "ascii")
+    out = _EXPM_CACHE.get(key)
+    if out is None:
+        if len(_EXPM_CACHE) >= 64:
+            _EXPM_CACHE.pop(next(iter(_EXPM_CACHE)))
+        out = _EXPM_CACHE[key] = scipy.linalg.expm(M)
+        out.flags.writeable = False
+    return out
+
+
 # The fly loop, x_{k+1} = big @ (x_k with its commands clipped) + u_k, is affine between the
 # samples where the set of clipped rotors changes: for a constant reference a flight has a
 # handful of such pieces (6 to 11 in chapter 15's panel over 1201 samples), and each piece
@@ -903,7 +923,7 @@ def fly(params: QuadParams, K, N, reference, t_final: float, *, L=None, x0=None,
     nz = A_w.shape[0]
     aug = np.zeros((nz + _N_INPUTS, nz + _N_INPUTS))
     aug[:nz, :nz], aug[:nz, nz:] = A_w, B_w
-    step = scipy.linalg.expm(aug * dt)
+    step = _expm(aug * dt)
     Phi, Gam = step[:nz, :nz], step[:nz, nz:]
     lo, hi = p.thrust_band if saturate else (-np.inf, np.inf)
 
