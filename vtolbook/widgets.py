@@ -165,7 +165,7 @@ def _merge_runs(pieces):
     y1 = max(top + b.shape[0] for b, _, top in pieces)
     runs = []
     image = np.zeros((y1 - y0, x1 - x0), dtype=np.uint8)
-    used = [x1, y1, x0, y0]  # the inked box of the current image
+    used = [x1, y1, x0, y0]  # the box of the glyphs pasted into the current image
 
     def flush():
         if used[0] < used[2]:
@@ -176,7 +176,10 @@ def _merge_runs(pieces):
         rows = slice(top - y0, top - y0 + b.shape[0])
         cols = slice(left - x0, left - x0 + b.shape[1])
         view = image[rows, cols]
-        if view.any() and np.any((view != 0) & (b != 0)):  # inked by an earlier glyph
+        # glyphs can overlap only inside the box of those pasted so far; a pixel inked by an
+        # earlier glyph and by this one: a new image
+        if (left < used[2] and top < used[3] and top + b.shape[0] > used[1] and view.any()
+                and np.any((view != 0) & (b != 0))):
             flush()
             image = np.zeros_like(image)
             used[:] = [x1, y1, x0, y0]
@@ -186,6 +189,18 @@ def _merge_runs(pieces):
                    max(used[3], top + b.shape[0])]
     flush()
     return runs
+
+
+_HINTING_FLAGS: dict = {}
+
+
+def _hinting_flag():
+    # backend_agg.get_hinting_flag() builds its table on every call; TextCache asks often
+    setting = matplotlib.rcParams["text.hinting"]
+    flag = _HINTING_FLAGS.get(setting)
+    if flag is None:
+        flag = _HINTING_FLAGS[setting] = get_hinting_flag()
+    return flag
 
 
 #: A glyph of a layout put together by TextCache (the fields of ft2font.LayoutItem it uses).
@@ -299,7 +314,7 @@ class TextCache:
         language = mtext.get_language() if mtext is not None else None
         antialiased = bool(gc.get_antialiased())
         layout_key = (s, bool(ismath), type(prop), tuple(prop.__dict__.items()), float(angle),
-                      renderer.dpi, antialiased, get_hinting_flag(),
+                      renderer.dpi, antialiased, _hinting_flag(),
                       matplotlib.rcParams["mathtext.default"],
                       None if features is None else tuple(features),
                       language if language is None or isinstance(language, str)
@@ -339,7 +354,7 @@ class TextCache:
         # The font, size and raqm layout of a plain string, as RendererAgg.draw_text (and
         # the metrics below) compute them, kept for the next call with the same string. A
         # string of several words is put together from its words' layouts (see _compose).
-        key = (s, type(prop), tuple(prop.__dict__.items()), renderer.dpi, get_hinting_flag())
+        key = (s, type(prop), tuple(prop.__dict__.items()), renderer.dpi, _hinting_flag())
         shaped = self._shaped.get(key)
         if shaped is None:
             font = renderer._prepare_font(prop)
@@ -349,13 +364,13 @@ class TextCache:
                 items = self._compose(renderer, font, size, s, prop)
             if items is None:
                 font = renderer._prepare_font(prop)  # the words' layouts cleared it
-                items = tuple(font._layout(s, flags=get_hinting_flag()))
+                items = tuple(font._layout(s, flags=_hinting_flag()))
             shaped = self._store(self._shaped, key, (font, size, items))
         return shaped
 
     def _advance(self, renderer, font, size, item):
         # (y_min, y_max, advance) of a laid-out glyph, 26.6 fixed point, as set_text sees it
-        load_flags = get_hinting_flag()
+        load_flags = _hinting_flag()
         key = (item.ft_object, size, renderer.dpi, item.glyph_index, load_flags)
         extent = self._extents.get(key)
         if extent is None:
@@ -370,7 +385,7 @@ class TextCache:
         # same glyphs, no kerning between them, on either side.
         if not c:
             return True
-        key = (c, type(prop), tuple(prop.__dict__.items()), renderer.dpi, get_hinting_flag())
+        key = (c, type(prop), tuple(prop.__dict__.items()), renderer.dpi, _hinting_flag())
         safe = self._safe.get(key)
         if safe is None:
             alone = self._shape(renderer, c, prop, compose=False)[2]
@@ -469,7 +484,7 @@ class TextCache:
 
         cos = math.cos(math.radians(angle))
         sin = math.sin(math.radians(angle))
-        load_flags = get_hinting_flag()
+        load_flags = _hinting_flag()
         mode = RenderMode.NORMAL if antialiased else RenderMode.MONO
         height = renderer.height
         pieces = []
