@@ -883,9 +883,10 @@ def fly(params: QuadParams, K, N, reference, t_final: float, *, L=None, x0=None,
     clipped rotors changes, and each such stretch is evaluated at once (by doubling) rather
     than one sample at a time: chapter 15's 6 s flight at ``dt = 5 ms`` has 6 to 11
     stretches in its 1201 samples and flies in about 60 % of the time (a quarter without
-    the limit: one stretch). The result equals
-    the sample-by-sample loop to rounding (about 1e-13 of the largest state). A reference
-    that is a function of ``t`` is flown one sample at a time.
+    the limit: one stretch). The result equals the sample-by-sample loop to rounding (about
+    1e-13 of the largest state). A reference that is a function of ``t`` is flown one
+    sample at a time. The step's matrix exponential is kept for the last 64 (plant,
+    observer, ``dt``), so a panel that moves neither pays it once.
     """
     p = _params(params)
     sys = model(p)
