@@ -886,7 +886,7 @@ def fly(params: QuadParams, K, N, reference, t_final: float, *, L=None, x0=None,
     the limit: one stretch). The result equals the sample-by-sample loop to rounding (about
     1e-13 of the largest state). A reference that is a function of ``t`` is flown one
     sample at a time. The step's matrix exponential is kept for the last 64 (plant,
-    observer, ``dt``), so a panel that moves neither pays it once.
+    observer, ``dt``): a panel pays for it again only when one of them changes.
     """
     p = _params(params)
     sys = model(p)
