@@ -362,10 +362,14 @@ def test_the_balanced_rk4_step_equals_the_general_one_for_equal_rotor_masses():
 
 
 def test_simulate_picks_the_balanced_step_only_for_equal_rotor_masses():
-    assert dynamics._rk4_stepper(dynamics._Constants(P), 0.01).__qualname__.startswith(
-        "_rk4_stepper_balanced")
-    assert dynamics._rk4_stepper(dynamics._Constants(UNBALANCED), 0.01).__qualname__.startswith(
-        "_rk4_stepper_general")
+    # compared with the steppers' own steps, not with a name (`make mutation` renames them)
+    def made_by(stepper, params):
+        return stepper(dynamics._Constants(params), 0.01).__qualname__
+
+    balanced, general = dynamics._rk4_stepper_balanced, dynamics._rk4_stepper_general
+    assert made_by(dynamics._rk4_stepper, P) == made_by(balanced, P)
+    assert made_by(dynamics._rk4_stepper, UNBALANCED) == made_by(general, UNBALANCED)
+    assert made_by(balanced, P) != made_by(general, P)
 
 
 # ------------------------------------------------------------- signals, mixer, records
