@@ -132,3 +132,39 @@ def test_state_derivative_is_the_simulators_right_hand_side(s, der):
     rng = np.random.default_rng(7)
     for x, u in zip(rng.uniform(-2, 2, (4, 6)), rng.uniform(0, 10, (4, 2)), strict=True):
         np.testing.assert_allclose(np.ravel(f(*x, *u)), derivatives(x, u, p), atol=1e-10)
+
+
+def test_simplified_accelerations_solve_the_same_system_once_per_derivation(s, der, monkeypatch):
+    """``accelerations()`` simplifies by default, caches per derivation, and solves M qddot = f.
+
+    sympy's ``simplify`` of the asymmetric vehicle's accelerations takes tens of seconds, so
+    it is replaced here by a stand-in that only marks each entry (``1 * entry``, left
+    unevaluated: the same value, another expression): what is checked is the path around it
+    (the default, the system it is given, the cache), on a copy of the derivation so that
+    the shared one never caches the stand-in's result.
+    """
+    import dataclasses
+
+    fresh = dataclasses.replace(der)
+    simplified = []
+
+    def mark(matrix):
+        simplified.append(matrix)
+        return matrix.applyfunc(lambda entry: sp.Mul(1, entry, evaluate=False))
+
+    monkeypatch.setattr(mechanics.sp, "simplify", mark)
+    qdd = fresh.accelerations()
+    assert len(simplified) == 1 and fresh.accelerations() is qdd  # simplified once, cached
+    raw = fresh.accelerations(simplify=False)
+    assert len(simplified) == 1 and list(raw) != list(qdd)
+    xdot = fresh.state_derivative()  # the simplified (cached) accelerations by default
+    assert len(simplified) == 1 and list(xdot[3:]) == list(qdd) and list(xdot[:3]) == list(s.qd)
+    assert list(fresh.state_derivative(simplify=False)[3:]) == list(raw)
+    assert qdd.shape == (3, 1)
+    # the solution of M(q) qddot = forcing: M qdd - forcing vanishes
+    values = mechanics.param_values(ASYMMETRIC) | {s.f_l: 3.0, s.f_r: 7.0}
+    rng = np.random.default_rng(3)
+    x = rng.uniform(-2, 2, 6)
+    values |= dict(zip(s.state, x, strict=True))
+    residual = mechanics.substitute(fresh.mass_matrix * qdd - fresh.forcing, values)
+    np.testing.assert_allclose(np.array(residual, dtype=float), 0.0, atol=1e-10)
