@@ -1,4 +1,5 @@
 import math
+import re
 
 import numpy as np
 import pytest
@@ -305,12 +306,19 @@ def test_derivatives_with_disturbance():
         derivatives(x, u, p, disturbance=[1.0, 2.0])
 
 
+NOISE_UNITS = re.escape("(sigma_z, sigma_h, sigma_theta) in (m, m, rad)")
+DISTURBANCE_UNITS = re.escape("(F_z, F_h, tau_d) in (N, N, N m)")
+
+
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(noise=(0.1, 0.1)), "noise must be three numbers"),
+    # the whole message: what is wrong, the components and their units, the value given
+    (dict(noise=(0.1, 0.1)), rf"^noise must be three numbers {NOISE_UNITS}, got \(0\.1, 0\.1\)$"),
     (dict(noise=(0.1, -0.1, 0.1)), "standard deviations must be >= 0"),
     (dict(noise=(0.1, np.nan, 0.1)), "noise must be finite"),
-    (dict(disturbance=(1.0, 2.0)), "disturbance must be three numbers"),
-    (dict(disturbance="wind"), "disturbance must be three numbers"),
+    (dict(disturbance=(1.0, 2.0)),
+     rf"^disturbance must be three numbers {DISTURBANCE_UNITS}, got \(1\.0, 2\.0\)$"),
+    (dict(disturbance="wind"),
+     rf"^disturbance must be three numbers {DISTURBANCE_UNITS}, got 'wind'$"),
     (dict(disturbance=lambda t: 1.0), r"disturbance\(t\) must return three numbers"),
     (dict(disturbance=lambda t: (0, np.inf, 0)), "non-finite"),
 ])
