@@ -356,3 +356,38 @@ def test_log_values_that_do_not_stack_are_refused():
 
     with pytest.raises(ValueError, match="do not stack"):
         simulate(p, Ragged(), 0.1)
+
+
+def test_noise_and_disturbance_may_be_columns():
+    """A (3, 1) column, as numpy writes a vector in control code, is the same triple."""
+    p = VTOLParams.controlbook()
+    u = p.hover_rotor_forces
+    flat = simulate(p, lambda t, y: u, 0.5, disturbance=(0.3, -0.2, 0.01),
+                    noise=(0.01, 0.02, 0.003))
+    column = simulate(p, lambda t, y: u, 0.5, disturbance=np.array([[0.3], [-0.2], [0.01]]),
+                      noise=np.array([[0.01], [0.02], [0.003]]))
+    np.testing.assert_array_equal(column.x, flat.x)
+    np.testing.assert_array_equal(column.y, flat.y)
+    np.testing.assert_array_equal(column.disturbance, flat.disturbance)
+    assert flat.x[-1, 3] != 0.0  # the disturbance acted
+
+
+def test_derivatives_take_the_sympy_hover_point():
+    """The hover forces of the sympy derivation (chapter 4) plug into the numeric plant.
+
+    Sympy numbers are objects to numpy: only ``dtype=float`` makes them numbers the plant's
+    ``sin`` and arithmetic accept.
+    """
+    import sympy as sp
+
+    from vtolbook import mechanics
+
+    s = mechanics.symbols()
+    for p in VEHICLES.values():
+        op = mechanics.hover_operating_point()
+        values = mechanics.param_values(p)
+        u = [op[s.f_l].subs(values), op[s.f_r].subs(values)]
+        assert all(isinstance(f, sp.Basic) for f in u)
+        xdot = derivatives([sp.Integer(0)] * 6, u, p)
+        assert xdot.dtype == np.float64
+        np.testing.assert_allclose(xdot, 0.0, atol=1e-12)
