@@ -304,6 +304,14 @@ def test_derivatives_with_disturbance():
                                atol=1e-14)
     with pytest.raises(ValueError, match="disturbance must have 3 components"):
         derivatives(x, u, p, disturbance=[1.0, 2.0])
+    # one row per state, as documented: (n, 6) states, (n, 2) inputs, (n, 3) disturbances
+    X = np.array([x, 2 * x, -x])
+    U = np.array([u, u[::-1], 2 * u])
+    D = np.array([d, -d, 3 * d])
+    rows = derivatives(X, U, p, disturbance=D)
+    assert rows.shape == (3, 6)
+    for k in range(3):
+        np.testing.assert_array_equal(rows[k], derivatives(X[k], U[k], p, disturbance=D[k]))
 
 
 NOISE_UNITS = re.escape("(sigma_z, sigma_h, sigma_theta) in (m, m, rad)")
@@ -391,3 +399,10 @@ def test_derivatives_take_the_sympy_hover_point():
         xdot = derivatives([sp.Integer(0)] * 6, u, p)
         assert xdot.dtype == np.float64
         np.testing.assert_allclose(xdot, 0.0, atol=1e-12)
+        # and a disturbance written with sympy numbers
+        d = [sp.Float(0.3), sp.Integer(0), sp.Rational(1, 100)]
+        pushed = derivatives(np.zeros(6), [float(f) for f in u], p, disturbance=d)
+        assert pushed.dtype == np.float64
+        np.testing.assert_array_equal(
+            pushed, derivatives(np.zeros(6), [float(f) for f in u], p,
+                                disturbance=[0.3, 0.0, 0.01]))
