@@ -327,6 +327,10 @@ DISTURBANCE_UNITS = re.escape("(F_z, F_h, tau_d) in (N, N, N m)")
      rf"^disturbance must be three numbers {DISTURBANCE_UNITS}, got \(1\.0, 2\.0\)$"),
     (dict(disturbance="wind"),
      rf"^disturbance must be three numbers {DISTURBANCE_UNITS}, got 'wind'$"),
+    # complex numbers are not forces or standard deviations (numpy would drop the imaginary
+    # part with a warning, not refuse them)
+    (dict(disturbance=(0.3 + 0.1j, 0.0, 0.0)), "^disturbance must be three numbers "),
+    (dict(noise=(0.01, 0.01j, 0.0)), "^noise must be three numbers "),
     (dict(disturbance=lambda t: 1.0), r"disturbance\(t\) must return three numbers"),
     (dict(disturbance=lambda t: (0, np.inf, 0)), "non-finite"),
 ])

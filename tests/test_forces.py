@@ -80,3 +80,19 @@ def test_sympy_numbers_give_floats():
         assert type(f_l) is float and type(f_r) is float
         expected = ((float(F) - float(tau) / p.d) / 2, (float(F) + float(tau) / p.d) / 2)
         assert (f_l, f_r) == pytest.approx(expected)
+
+
+def test_a_scalar_with_a_list_is_an_array_input():
+    """array_like means lists too: one float and one list go through numpy, not the float path."""
+    p = VTOLParams.controlbook()
+    taus = [0.0, 0.1, -0.2]
+    f_l, f_r = rotor_forces(p.hover_force, taus, p)
+    np.testing.assert_allclose(f_r - f_l, np.array(taus) / p.d)
+    np.testing.assert_allclose(f_l + f_r, p.hover_force)
+    f_l, f_r = rotor_forces([8.0, 9.0], 0.3, p)
+    np.testing.assert_allclose(f_r - f_l, 1.0)
+    F, tau = force_torque(2.0, [1.0, 3.0], p)
+    np.testing.assert_allclose(F, [3.0, 5.0])
+    np.testing.assert_allclose(tau, p.d * np.array([-1.0, 1.0]))
+    F, tau = force_torque([1.0, 3.0], 2.0, p)
+    np.testing.assert_allclose(tau, p.d * np.array([1.0, -1.0]))
