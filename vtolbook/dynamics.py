@@ -175,11 +175,12 @@ class _Constants:
         self.g = p.g
 
 
-def _accelerations(s, c, zdot, thetadot, f_l, f_r, k: _Constants, dz=0.0, dh=0.0, dth=0.0):
+def _accelerations(s, c, zdot, thetadot, f_l, f_r, k: _Constants, dz, dh, dth):
     """Return ``(zddot, hddot, thetaddot)``; arithmetic only, so floats and arrays both work.
 
     ``s, c`` are ``sin(theta), cos(theta)``; ``dz, dh, dth`` the disturbance forces and
-    torque added to the generalized forces.
+    torque added to the generalized forces (no defaults: every caller passes them, and a
+    default no caller uses is one no test can check).
     """
     F = f_l + f_r
     Qz = -F * s - k.mu * zdot + dz
