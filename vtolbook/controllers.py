@@ -59,6 +59,7 @@ The PID (Beard et al., *Introduction to Feedback Control using Design Studies*, 
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 
 import numpy as np
@@ -256,7 +257,8 @@ class PID:
 
         ``update(r, y)`` and ``applied(u)`` are :meth:`update` and :meth:`applied` for
         floats, the same operations in the same order (so the same numbers to the bit),
-        starting from the PID's present state; ``integrator()`` is :attr:`integrator`;
+        starting from the PID's present state (``applied`` is None where :meth:`applied`
+        does nothing: no integral gain or no anti-windup); ``integrator()`` is :attr:`integrator`;
         ``save()`` writes their state back to the PID. The controllers' fast paths
         (``_flight``) fly with them: a closure reads and writes its state faster than an
         object does.
@@ -306,9 +308,7 @@ class PID:
                     unwind(u)
             return u
 
-        def applied(u):
-            if unwinds:
-                unwind(u)
+        applied = unwind if unwinds else None  # else :meth:`applied` does nothing
 
         def integrator():
             return integ
@@ -381,8 +381,10 @@ class _Flight:
 
     Closures over the controller's state, as ``vtolbook.dynamics._ContractFlight``
     describes: ``command(i, ...)``, ``applied(i, u)`` (or None), ``log_row()``, which
-    returns the values of ``keys`` (the keys of the controller's ``log()``) in order, and
-    ``close()``, which writes the state back to the controller object.
+    returns the values of the controller's ``log()`` as one flat tuple of floats, and
+    ``close()``, which writes the state back to the controller object. ``keys`` holds
+    ``(key, width)`` pairs: a log entry of width 1 is a number, one of width w a tuple of
+    w numbers.
     """
 
     __slots__ = ("command", "applied", "log_row", "keys", "close", "reads_outputs_only")
@@ -393,8 +395,14 @@ class _Flight:
 
     def log_arrays(self, rows: list[tuple]) -> dict[str, np.ndarray]:
         """Return :attr:`SimResult.log`: one array per key, the samples along axis 0."""
-        return {key: np.array(column, dtype=float)
-                for key, column in zip(self.keys, zip(*rows, strict=True), strict=True)}
+        width = sum(w for _, w in self.keys)
+        table = np.fromiter(itertools.chain.from_iterable(rows), dtype=float,
+                            count=width * len(rows)).reshape(len(rows), width)
+        out, j = {}, 0
+        for key, w in self.keys:
+            out[key] = table[:, j].copy() if w == 1 else table[:, j:j + w].copy()
+            j += w
+        return out
 
 
 def _check_params(params) -> VTOLParams:
@@ -561,7 +569,8 @@ class SuccessiveLoopClosure:
             self._last = last
 
         return _Flight(command, applied if unwind_altitude or unwind_pitch else None, log_row,
-                       ("z_r", "h_r", "theta_r", "F", "tau", "x_I_h", "x_I_z"), close,
+                       tuple((key, 1) for key in ("z_r", "h_r", "theta_r", "F", "tau",
+                                                  "x_I_h", "x_I_z")), close,
                        reads_outputs_only=True)
 
     def batch(self, n: int):
@@ -767,7 +776,7 @@ class _Loop:
         :meth:`command_from` and :meth:`applied` with the state in closures, the same
         operations in the same order (see :meth:`PID._stepper`); ``integrator()`` is the
         integrator's state (0.0 without one), ``applied`` is None without an integrator
-        (it would do nothing), and ``save()`` writes the state back.
+        that unwinds (it would do nothing), and ``save()`` writes the state back.
         """
         kr, integ = self.kr, self.integ
         u_cmd, u_I = self._u_cmd, self._u_I
@@ -792,6 +801,9 @@ class _Loop:
 
             def applied(u):
                 int_applied(u_I - (u_cmd - u))
+
+            if int_applied is None:  # the integrator does not unwind
+                applied = None
 
         def save():
             self._u_cmd, self._u_I = u_cmd, u_I
@@ -1064,28 +1076,40 @@ class _StateSpaceVTOL:
             if lat_applied is not None:
                 lat_applied(tau_tilde)
 
-        keys = ("z_r", "h_r", "F", "tau", "x_I")
+        last_applied = None
+        if not observer and lon_applied is None and lat_applied is None:
+            # nothing reads the applied forces during the flight: remember the last ones,
+            # for the state the controller is left in (_u, as applied() leaves it)
+            def applied(i, u):  # noqa: F811
+                nonlocal last_applied
+                last_applied = u
+
+        keys = (("z_r", 1), ("h_r", 1), ("F", 1), ("tau", 1), ("x_I", 2))
         if not observer:
             def log_row():
-                return (*last, (lon_integrator(), lat_integrator()))
+                return (*last, lon_integrator(), lat_integrator())
         elif not self._disturbance:
-            keys += ("xhat",)
+            keys += (("xhat", 6),)
 
             def log_row():
-                return (*last, (lon_integrator(), lat_integrator()),
-                        (xi[nl], xi[0], xi[nl + 1], xi[nl + 2], xi[1], xi[nl + 3]))
+                return (*last, lon_integrator(), lat_integrator(),
+                        xi[nl], xi[0], xi[nl + 1], xi[nl + 2], xi[1], xi[nl + 3])
         else:
-            keys += ("xhat", "dhat")
+            keys += (("xhat", 6), ("dhat", 2))
 
             def log_row():
-                return (*last, (lon_integrator(), lat_integrator()),
-                        (xi[nl], xi[0], xi[nl + 1], xi[nl + 2], xi[1], xi[nl + 3]),
-                        (xi[2], xi[nl + 4]))
+                return (*last, lon_integrator(), lat_integrator(),
+                        xi[nl], xi[0], xi[nl + 1], xi[nl + 2], xi[1], xi[nl + 3],
+                        xi[2], xi[nl + 4])
 
         def close():
             lon_save()
             lat_save()
-            self._last, self._u = last, u_prev
+            if last_applied is not None:
+                F, tau = force_torque(*last_applied)
+                self._last, self._u = last, (F - F_e, tau - tau_e)
+            else:
+                self._last, self._u = last, u_prev
             if observer:
                 self._xi, self._first, self._fb = xi, first, fb
 
