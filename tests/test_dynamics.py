@@ -1,4 +1,5 @@
 import math
+import re
 
 import numpy as np
 import pytest
@@ -303,14 +304,33 @@ def test_derivatives_with_disturbance():
                                atol=1e-14)
     with pytest.raises(ValueError, match="disturbance must have 3 components"):
         derivatives(x, u, p, disturbance=[1.0, 2.0])
+    # one row per state, as documented: (n, 6) states, (n, 2) inputs, (n, 3) disturbances
+    X = np.array([x, 2 * x, -x])
+    U = np.array([u, u[::-1], 2 * u])
+    D = np.array([d, -d, 3 * d])
+    rows = derivatives(X, U, p, disturbance=D)
+    assert rows.shape == (3, 6)
+    for k in range(3):
+        np.testing.assert_array_equal(rows[k], derivatives(X[k], U[k], p, disturbance=D[k]))
+
+
+NOISE_UNITS = re.escape("(sigma_z, sigma_h, sigma_theta) in (m, m, rad)")
+DISTURBANCE_UNITS = re.escape("(F_z, F_h, tau_d) in (N, N, N m)")
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(noise=(0.1, 0.1)), "noise must be three numbers"),
+    # the whole message: what is wrong, the components and their units, the value given
+    (dict(noise=(0.1, 0.1)), rf"^noise must be three numbers {NOISE_UNITS}, got \(0\.1, 0\.1\)$"),
     (dict(noise=(0.1, -0.1, 0.1)), "standard deviations must be >= 0"),
     (dict(noise=(0.1, np.nan, 0.1)), "noise must be finite"),
-    (dict(disturbance=(1.0, 2.0)), "disturbance must be three numbers"),
-    (dict(disturbance="wind"), "disturbance must be three numbers"),
+    (dict(disturbance=(1.0, 2.0)),
+     rf"^disturbance must be three numbers {DISTURBANCE_UNITS}, got \(1\.0, 2\.0\)$"),
+    (dict(disturbance="wind"),
+     rf"^disturbance must be three numbers {DISTURBANCE_UNITS}, got 'wind'$"),
+    # complex numbers are not forces or standard deviations (numpy would drop the imaginary
+    # part with a warning, not refuse them)
+    (dict(disturbance=(0.3 + 0.1j, 0.0, 0.0)), "^disturbance must be three numbers "),
+    (dict(noise=(0.01, 0.01j, 0.0)), "^noise must be three numbers "),
     (dict(disturbance=lambda t: 1.0), r"disturbance\(t\) must return three numbers"),
     (dict(disturbance=lambda t: (0, np.inf, 0)), "non-finite"),
 ])
@@ -348,3 +368,45 @@ def test_log_values_that_do_not_stack_are_refused():
 
     with pytest.raises(ValueError, match="do not stack"):
         simulate(p, Ragged(), 0.1)
+
+
+def test_noise_and_disturbance_may_be_columns():
+    """A (3, 1) column, as numpy writes a vector in control code, is the same triple."""
+    p = VTOLParams.controlbook()
+    u = p.hover_rotor_forces
+    flat = simulate(p, lambda t, y: u, 0.5, disturbance=(0.3, -0.2, 0.01),
+                    noise=(0.01, 0.02, 0.003))
+    column = simulate(p, lambda t, y: u, 0.5, disturbance=np.array([[0.3], [-0.2], [0.01]]),
+                      noise=np.array([[0.01], [0.02], [0.003]]))
+    np.testing.assert_array_equal(column.x, flat.x)
+    np.testing.assert_array_equal(column.y, flat.y)
+    np.testing.assert_array_equal(column.disturbance, flat.disturbance)
+    assert flat.x[-1, 3] != 0.0  # the disturbance acted
+
+
+def test_derivatives_take_the_sympy_hover_point():
+    """The hover forces of the sympy derivation (chapter 4) plug into the numeric plant.
+
+    Sympy numbers are objects to numpy: only ``dtype=float`` makes them numbers the plant's
+    ``sin`` and arithmetic accept.
+    """
+    import sympy as sp
+
+    from vtolbook import mechanics
+
+    s = mechanics.symbols()
+    for p in VEHICLES.values():
+        op = mechanics.hover_operating_point()
+        values = mechanics.param_values(p)
+        u = [op[s.f_l].subs(values), op[s.f_r].subs(values)]
+        assert all(isinstance(f, sp.Basic) for f in u)
+        xdot = derivatives([sp.Integer(0)] * 6, u, p)
+        assert xdot.dtype == np.float64
+        np.testing.assert_allclose(xdot, 0.0, atol=1e-12)
+        # and a disturbance written with sympy numbers
+        d = [sp.Float(0.3), sp.Integer(0), sp.Rational(1, 100)]
+        pushed = derivatives(np.zeros(6), [float(f) for f in u], p, disturbance=d)
+        assert pushed.dtype == np.float64
+        np.testing.assert_array_equal(
+            pushed, derivatives(np.zeros(6), [float(f) for f in u], p,
+                                disturbance=[0.3, 0.0, 0.01]))
