@@ -682,6 +682,13 @@ A_WIDE = [[0.0, 1.0, 0.0]]
     (lambda: observer_gain(np.diag([1.0, 1.0], 1), np.eye(3)[:2], [-5.0, -5.0, -5.0]),
      "observer_gain: pole [-5] is repeated 3 times, but C has only 2 independent outputs; a "
      "pole can be repeated at most that often (move the copies apart slightly)"),
+    (lambda: observer_gain(np.diag([1.0, 1.0, 1.0], 1), np.eye(4)[:2], [-1.0, -5.0, -5.0, -5.0]),
+     "observer_gain: pole [-5] is repeated 3 times, but C has only 2 independent outputs; a "
+     "pole can be repeated at most that often (move the copies apart slightly)"),
+    (lambda: observer_gain(A2, [[1.0, 0.0]], [-1.0]),
+     "observer_gain: 1 poles given for a system with 2 states; give exactly 2"),
+    (lambda: observer_gain(A2, [[1.0, 0.0, 0.0]], [-1.0]),  # the shape before the poles
+     "C has shape (1, 3), expected (n, 2)"),
 ])
 def test_every_entry_point_names_its_inputs_in_full(call, message):
     with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
