@@ -368,13 +368,14 @@ def report(modules: list[str] | None = None) -> int:
     ``modules`` (``["forces", ...]``): only these modules' mutants.
     """
     statuses, paths = mutant_statuses()
+    listed = equivalent_mutants()
     if modules:
         wanted = {_module_name(m) for m in modules}
         statuses = {n: s for n, s in statuses.items() if module_of(n) in wanted}
+        listed = {n: r for n, r in listed.items() if module_of(n) in wanted}
     if not statuses:
         print("no mutmut results in mutants/: run `make mutation` first")
         return 2
-    listed = equivalent_mutants()
     per_module: dict[str, Counter] = defaultdict(Counter)
     unexplained: list[str] = []
     for name, status in sorted(statuses.items()):
