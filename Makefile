@@ -5,6 +5,12 @@
 # re-made whenever pyproject.toml is newer than it.
 
 PYTHON ?= python3
+# One OpenBLAS thread for every process the targets start (kernels of make lab, make demo,
+# make test, make book inherit it): the book's matrices are at most 16 x 16, where worker
+# threads only add overhead, and on a loaded 2-core machine they wait for a core (scipy's
+# expm of a 16 x 16 matrix: 1.8 ms of CPU with the default threads, 0.08 ms with one, load 7).
+# Set OPENBLAS_NUM_THREADS in the environment to override.
+export OPENBLAS_NUM_THREADS ?= 1
 VENV := .venv
 BIN := $(VENV)/bin
 # Stamp of a complete install: pip ran to the end after the last change of pyproject.toml.

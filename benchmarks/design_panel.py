@@ -34,6 +34,8 @@ import statistics
 import sys
 import time
 
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the Makefile sets it for the kernels
+
 import matplotlib
 
 matplotlib.use("Agg")

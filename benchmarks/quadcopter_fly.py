@@ -18,8 +18,11 @@ the ratio is under the target or the trajectories differ.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the Makefile sets it for the kernels
 
 import numpy as np
 import scipy.linalg

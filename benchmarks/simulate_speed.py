@@ -19,6 +19,8 @@ import statistics
 import sys
 import time
 
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the Makefile sets it for the kernels
+
 import numpy as np
 
 from vtolbook import VTOLParams, simulate

@@ -49,6 +49,8 @@ NAIVE_CELL = '''\
 # benchmark baseline: every panel(draw, **controls) of this chapter becomes ipywidgets'
 # interactive(draw, **controls) with auto_display, i.e. what @interact does
 %matplotlib inline
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the Makefile sets it for the kernels
+
 import ipywidgets as _widgets
 import vtolbook.widgets as _vw
 _vw.panel = lambda draw, **controls: _widgets.interactive(draw, {"auto_display": True},

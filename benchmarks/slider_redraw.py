@@ -44,6 +44,8 @@ from pathlib import Path
 os.environ.setdefault("VTOLBOOK_TESTING", "1")
 os.environ["MPLBACKEND"] = "Agg"
 
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the Makefile sets it for the kernels
+
 import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
