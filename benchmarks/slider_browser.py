@@ -37,6 +37,9 @@ import sys
 import tempfile
 from pathlib import Path
 
+# as the Makefile sets it for the kernels (LabServer's kernels inherit it)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import jupytext
 import nbformat
 
@@ -49,8 +52,6 @@ NAIVE_CELL = '''\
 # benchmark baseline: every panel(draw, **controls) of this chapter becomes ipywidgets'
 # interactive(draw, **controls) with auto_display, i.e. what @interact does
 %matplotlib inline
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the Makefile sets it for the kernels
-
 import ipywidgets as _widgets
 import vtolbook.widgets as _vw
 _vw.panel = lambda draw, **controls: _widgets.interactive(draw, {"auto_display": True},
