@@ -517,6 +517,16 @@ def test_a_fleet_of_the_threshold_flies_the_batch_path(monkeypatch):
     assert twins == [len(FLEET)]
 
 
+def test_a_small_fleet_flies_at_the_given_sample_period():
+    def hover(t, x):  # a plain function: the fleet is flown vehicle by vehicle
+        return P.hover_rotor_forces
+
+    runs = dynamics.simulate_fleet(FLEET, hover, 0.1, dt=0.025, x0=[0, 0, 0.1, 0, 0, 0])
+    for run, v in zip(runs, FLEET, strict=True):
+        assert_same_results(run, simulate(v, hover, 0.1, dt=0.025, x0=[0, 0, 0.1, 0, 0, 0]))
+    assert np.diff(runs[0].t) == pytest.approx(0.025)
+
+
 class Scripted:
     """A controller whose k-th flight (k-th reset) raises SimulationDiverged at sample 5."""
 
@@ -559,11 +569,16 @@ def test_a_small_fleet_reports_the_plant_first_at_a_sample(raising, named, messa
     assert str(info.value).startswith(message)
     assert info.value.t == pytest.approx(0.04)
     np.testing.assert_array_equal(info.value.x[3], 10.0)
+    # the last finite state is shown as simulate shows it (the error it re-raises)
+    last = "last finite state"
+    assert str(info.value).split(last)[1] == str(info.value.__cause__).split(last)[1]
 
 
 def test_a_small_fleet_names_the_first_controller_to_diverge():
-    with pytest.raises(SimulationDiverged, match=r"^vehicle 0: scripted at t = 0.050 s$"):
+    with pytest.raises(SimulationDiverged, match=r"^vehicle 0: scripted at t = 0.050 s$") as info:
         dynamics.simulate_fleet([P] * 3, Scripted({0, 2}), 1.0)
+    # the time and state are those the controller reported
+    assert info.value.t is info.value.__cause__.t and info.value.x is info.value.__cause__.x
     with pytest.raises(SimulationDiverged, match=r"^vehicle 2: scripted at t = 0.050 s$"):
         dynamics.simulate_fleet([P] * 3, Scripted({2}), 1.0)
 

@@ -8,17 +8,21 @@ from vtolbook.dynamics import derivatives
 from vtolbook.params import VTOLParams
 
 
-@pytest.fixture(scope="module")
+# Function-scoped (the results are cached anyway): a module-scoped fixture would call
+# derivation() in the first test only, and mutmut would give its mutants that test alone.
+@pytest.fixture
 def s():
     return mechanics.symbols()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def der():
     return mechanics.derivation()
 
 
 def test_positions_follow_the_convention(s, der):
+    assert list(der.positions) == ["pod", "left", "right"]
+    assert der.positions["pod"] == sp.Matrix([s.z, s.h])
     c, sn = sp.cos(s.theta), sp.sin(s.theta)
     assert sp.simplify(der.positions["left"] - sp.Matrix([s.z - s.d * c, s.h - s.d * sn])) == \
         sp.zeros(2, 1)
@@ -32,6 +36,28 @@ def test_kinetic_energy_by_hand_including_cross_term(s, der):
                + sp.Rational(1, 2) * (s.Jc + (s.ml + s.mr) * s.d**2) * td**2
                + (s.ml - s.mr) * s.d * (zd * sp.sin(s.theta) - hd * sp.cos(s.theta)) * td)
     assert sp.simplify(der.kinetic_energy - by_hand) == 0
+
+
+def test_kinetic_energy_is_that_of_the_points_velocities(s, der):
+    """K = sum of m |v|^2 / 2 over the pod and rotors, plus J_c thetadot^2 / 2."""
+    assert set(der.velocities) == set(der.positions)
+    for name, v in der.velocities.items():
+        assert v == der.positions[name].diff(s.t)
+    v = der.velocities
+    K = (s.mc * v["pod"].dot(v["pod"]) + s.ml * v["left"].dot(v["left"])
+         + s.mr * v["right"].dot(v["right"]) + s.Jc * s.qd[2] ** 2) / 2
+    assert sp.trigsimp(sp.expand(der.kinetic_energy - K)) == 0
+
+
+def test_equations_of_motion_are_euler_lagrange_of_the_lagrangian(s, der):
+    """d/dt dL/dqdot - dL/dq - Q = M qddot - forcing, with L = K - P."""
+    L, Q = der.lagrangian, der.generalized_forces
+    assert sp.expand(L - (der.kinetic_energy - der.potential_energy)) == 0
+    euler_lagrange = sp.Matrix([sp.diff(L, qd).diff(s.t) - sp.diff(L, q) - Q[j]
+                                for j, (q, qd) in enumerate(zip(s.q, s.qd, strict=True))])
+    eom = der.equations_of_motion
+    assert sp.expand(euler_lagrange - eom) == sp.zeros(3, 1)
+    assert sp.expand(der.mass_matrix * s.qd.diff(s.t) - der.forcing - eom) == sp.zeros(3, 1)
 
 
 def test_potential_energy_includes_rotor_heights(s, der):
@@ -95,6 +121,7 @@ def test_symbolic_equations_match_simulator(name, s, der):
 def test_linearize_matches_finite_differences_of_plant(name):
     p = VEHICLES[name]
     A, B = mechanics.linearize(p)
+    assert A.dtype == B.dtype == np.float64
     A_fd, B_fd = fd_jacobians(p)
     np.testing.assert_allclose(A, A_fd, atol=1e-6)
     np.testing.assert_allclose(B, B_fd, atol=1e-6)

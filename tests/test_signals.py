@@ -1,5 +1,6 @@
 import doctest
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -152,3 +153,12 @@ def test_a_falling_ramp_sampled_at_its_start_is_its_call_to_the_bit():
     t = np.array([3.0, 4.0, 5.0])
     assert r._samples(t).tobytes() == np.array([r(x) for x in t.tolist()]).tobytes()
     assert not np.signbit(r._samples(t)[1])
+
+
+@pytest.mark.parametrize("sig", [sine(1.0, 0.3), ramp(2.0, start=0.1), stack(sine(1.0, 0.3), 2.0)])
+def test_times_given_as_fractions_are_read_as_floats(sig):
+    """Any real numbers will do as times, e.g. exact ones: the values are the floats' values."""
+    exact = [Fraction(1, 4), Fraction(1, 2), 3]
+    out = sig(exact)
+    assert out.dtype == np.float64
+    assert out.tobytes() == sig(np.array([0.25, 0.5, 3.0])).tobytes()

@@ -351,16 +351,17 @@ def derivatives(x, u, params: VTOLParams, disturbance=None) -> np.ndarray:
     if u.shape[-1:] != (2,):
         raise ValueError(f"input u must have 2 components (f_l, f_r), got shape {u.shape}")
     if disturbance is None:
-        d = np.zeros(3)
+        dz = dh = dth = 0.0
     else:
         d = np.asarray(disturbance, dtype=float)
         if d.shape[-1:] != (3,):
             raise ValueError(f"disturbance must have 3 components (F_z, F_h, tau_d), got "
                              f"shape {d.shape}")
+        dz, dh, dth = d[..., 0], d[..., 1], d[..., 2]
     k = _Constants(params)
     theta = x[..., 2]
     acc = _accelerations(np.sin(theta), np.cos(theta), x[..., 3], x[..., 5],
-                         u[..., 0], u[..., 1], k, d[..., 0], d[..., 1], d[..., 2])
+                         u[..., 0], u[..., 1], k, dz, dh, dth)
     return np.stack(np.broadcast_arrays(x[..., 3], x[..., 4], x[..., 5], *acc), axis=-1)
 
 
@@ -668,7 +669,7 @@ def _check_triple(name: str, value, nonnegative: bool = False) -> tuple[float, f
     what = {"noise": "(sigma_z, sigma_h, sigma_theta) in (m, m, rad)",
             "disturbance": "(F_z, F_h, tau_d) in (N, N, N m)"}[name]
     try:
-        a, b, c = (float(v) for v in np.asarray(value, dtype=float).reshape(-1))
+        a, b, c = (float(v) for v in np.asarray(value, dtype=float).ravel())
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be three numbers {what}, got {value!r}") from None
     values = (a, b, c)

@@ -195,8 +195,9 @@ def derivation() -> Derivation:
     """
     s = symbols()
     N = me.ReferenceFrame("N")                 # inertial: N.x horizontal (z), N.y up (h)
-    B = N.orientnew("B", "Axis", (s.theta, N.z))  # body: B.x along the arm, B.y body-up
-    origin = me.Point("O")
+    B = me.ReferenceFrame("B")                 # body: B.x along the arm, B.y body-up
+    B.orient_axis(N, N.z, s.theta)
+    origin = me.Point("O")  # pragma: no mutate (a label: Point(None) changes no result)
     origin.set_vel(N, 0)
     pod = origin.locatenew("P_c", s.z * N.x + s.h * N.y)
     left = pod.locatenew("P_l", -s.d * B.x)
@@ -205,7 +206,8 @@ def derivation() -> Derivation:
         point.set_vel(N, point.pos_from(origin).dt(N))
     B.set_ang_vel(N, s.theta.diff(s.t) * N.z)
 
-    body = me.RigidBody("pod", pod, B, s.mc, (me.inertia(B, 0, 0, s.Jc), pod))
+    # planar motion turns the pod about B.z only: J_c is the one inertia that matters
+    body = me.RigidBody("pod", pod, B, s.mc, (s.Jc * me.outer(B.z, B.z), pod))
     rotor_l = me.Particle("rotor_l", left, s.ml)
     rotor_r = me.Particle("rotor_r", right, s.mr)
     height = {name: pt.pos_from(origin).dot(N.y) for name, pt in
@@ -228,11 +230,11 @@ def derivation() -> Derivation:
     positions = {k: sp.Matrix([p.pos_from(origin).dot(N.x), p.pos_from(origin).dot(N.y)])
                  for k, p in points.items()}
     velocities = {k: v.diff(s.t) for k, v in positions.items()}
-    kinetic = sum((b.kinetic_energy(N) for b in (body, rotor_l, rotor_r)), sp.S.Zero)
+    kinetic = sum(b.kinetic_energy(N) for b in (body, rotor_l, rotor_r))
     potential = body.potential_energy + rotor_l.potential_energy + rotor_r.potential_energy
     # generalized forces by virtual work: Q_j = sum_i F_i . d p_i / d q_j
     Q = sp.Matrix([
-        sum((vec.dot(pt.pos_from(origin).diff(qj, N)) for pt, vec in forces), sp.S.Zero)
+        sum(vec.dot(pt.pos_from(origin).diff(qj, N)) for pt, vec in forces)
         for qj in s.q
     ])
     return Derivation(
@@ -295,15 +297,13 @@ def equilibria() -> list[dict]:
     rest = {v: 0 for v in s.qd}
     u_of = {s.f_l: (s.F - s.tau / s.d) / 2, s.f_r: (s.F + s.tau / s.d) / 2}
     residual = substitute(d.forcing, rest).subs(u_of)
-    th = sp.Symbol("theta_e", real=True)
-    residual = residual.subs(s.theta, th)
     # The horizontal equation reads -F sin(theta) = 0. Solve it for theta first (sympy's
     # joint solve gives up on the trigonometric system), then the rest for (F, tau).
     solutions = []
-    for theta_e in sp.solve(residual[0], th):
-        rest_eqs = [r.subs(th, theta_e) for r in residual[1:]]
+    for theta_e in sp.solve(residual[0], s.theta):
+        rest_eqs = [r.subs(s.theta, theta_e) for r in residual[1:]]
         for sol in sp.solve(rest_eqs, [s.F, s.tau], dict=True):
-            if all(sp.simplify(r.subs(th, theta_e).subs(sol)) == 0 for r in residual):
+            if all(sp.simplify(r.subs(s.theta, theta_e).subs(sol)) == 0 for r in residual):
                 solutions.append({s.theta: theta_e, s.F: sp.simplify(sol[s.F]),
                                   s.tau: sp.simplify(sol[s.tau])})
     return solutions
@@ -322,7 +322,7 @@ def hover_jacobians() -> tuple[sp.Matrix, sp.Matrix]:
     Minv = sp.simplify(substitute(d.mass_matrix, op).inv())
     dfdx = substitute(d.forcing.jacobian(s.state), op)
     dfdu = substitute(d.forcing.jacobian(s.inputs), op)
-    top = sp.zeros(3, 3).row_join(sp.eye(3))
+    top = sp.zeros(3).row_join(sp.eye(3))
     A = top.col_join(sp.simplify(Minv * dfdx))
     B = sp.zeros(3, 2).col_join(sp.simplify(Minv * dfdu))
     return A, B
@@ -332,7 +332,9 @@ def hover_jacobians() -> tuple[sp.Matrix, sp.Matrix]:
 def _numeric_jacobians():
     s = symbols()
     A, B = hover_jacobians()
-    return sp.lambdify(s.params, A, "numpy"), sp.lambdify(s.params, B, "numpy")
+    # lambdify's default modules: numpy (with scipy first, which these rational entries
+    # do not need)
+    return sp.lambdify(s.params, A), sp.lambdify(s.params, B)
 
 
 def linearize(params: VTOLParams) -> tuple[np.ndarray, np.ndarray]:
@@ -352,4 +354,5 @@ def linearize(params: VTOLParams) -> tuple[np.ndarray, np.ndarray]:
     """
     fA, fB = _numeric_jacobians()
     values = (params.mc, params.Jc, params.ml, params.mr, params.d, params.mu, params.g)
-    return np.array(fA(*values), dtype=float), np.array(fB(*values), dtype=float)
+    # VTOLParams holds floats, so lambdify's arrays are new float arrays
+    return fA(*values), fB(*values)

@@ -129,9 +129,10 @@ class VTOLParams:
         """Return the vehicle of the BYU controlbook, design study F.
 
         Pod 1 kg and 0.0042 kg m^2, rotors 0.25 kg each at 0.3 m, drag 0.1 kg/s,
-        rotor limit 10 N (controlbook, VTOL parameter file).
+        rotor limit 10 N (controlbook, VTOL parameter file); the limit and g = 9.81 m/s^2
+        are the seed vehicle's, the fields' defaults.
         """
-        return cls(mc=1.0, Jc=0.0042, ml=0.25, mr=0.25, d=0.3, mu=0.1, g=9.81, f_max=10.0)
+        return cls(mc=1.0, Jc=0.0042, ml=0.25, mr=0.25, d=0.3, mu=0.1)
 
     @classmethod
     def seed_feasible(cls) -> VTOLParams:
@@ -158,7 +159,7 @@ class VTOLParams:
             If the variable is set to anything but ``seed`` or ``controlbook``.
         """
         env = os.environ if environ is None else environ
-        name = env.get(PARAMS_ENV_VAR, "seed").strip().lower() or "seed"
+        name = env.get(PARAMS_ENV_VAR, "").strip().lower() or "seed"
         presets = {"seed": cls.seed, "controlbook": cls.controlbook}
         if name not in presets:
             raise ValueError(
@@ -211,8 +212,8 @@ class VTOLParams:
             raise ValueError(f"alpha must lie in [0, 1), got {alpha!r}")
         rng = np.random.default_rng(rng)
         factors = rng.uniform(1 - alpha, 1 + alpha, size=len(_PHYSICAL_FIELDS))
-        scaled = zip(_PHYSICAL_FIELDS, factors, strict=True)
-        return self.replace(**{name: getattr(self, name) * f for name, f in scaled})
+        return self.replace(**{name: getattr(self, name) * factors[i]
+                               for i, name in enumerate(_PHYSICAL_FIELDS)})
 
     # ------------------------------------------------------- derived quantities
     @property
@@ -269,8 +270,12 @@ class VTOLParams:
 
     @property
     def can_hover(self) -> bool:
-        """Whether each rotor's hover share lies within ``[0, f_max]``."""
-        return all(0.0 <= f <= self.f_max for f in self.hover_rotor_forces)
+        """Whether each rotor's hover share lies within ``[0, f_max]``.
+
+        The shares ``(m_c/2 + m_l) g`` and ``(m_c/2 + m_r) g`` are positive for every
+        vehicle, so only the upper limit is checked.
+        """
+        return all(f <= self.f_max for f in self.hover_rotor_forces)
 
     @property
     def is_symmetric(self) -> bool:

@@ -235,10 +235,11 @@ class _Sum(Signal):
         return total
 
     def _array(self, t):
-        return sum((term._array(t) for term in self.terms), np.zeros(t.shape))
+        # at least two terms, each a float array of t's shape
+        return sum(term._array(t) for term in self.terms)
 
     def _samples(self, t):
-        return sum((term._samples(t) for term in self.terms), np.zeros(t.shape))
+        return sum(term._samples(t) for term in self.terms)
 
     def __repr__(self):
         return " + ".join(repr(term) for term in self.terms)
