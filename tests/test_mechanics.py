@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -18,6 +20,24 @@ def s():
 @pytest.fixture
 def der():
     return mechanics.derivation()
+
+
+def test_symbols_are_named_as_their_fields(s):
+    """Each symbol prints as its field's name with the subscript marked (m_c for mc ...)."""
+    for field in dataclasses.fields(s):
+        symbol = getattr(s, field.name)
+        name = symbol.name if isinstance(symbol, sp.Symbol) else symbol.func.__name__
+        assert name.replace("_", "") == field.name.replace("_", ""), field.name
+
+
+def test_symbols_carry_the_physical_signs(s):
+    """Masses, inertia, arm and gravity positive, drag nonnegative, forces real."""
+    for p in (s.mc, s.Jc, s.ml, s.mr, s.d, s.g):
+        assert p.is_positive
+    assert s.mu.is_nonnegative and s.mu.is_positive is None  # no drag is allowed
+    for f in (s.f_l, s.f_r, s.F, s.tau):
+        assert f.is_real and f.is_positive is None
+    assert sp.sqrt(s.d**2) == s.d and abs(s.mu) == s.mu  # what sympy does with them
 
 
 def test_positions_follow_the_convention(s, der):
