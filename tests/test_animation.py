@@ -439,6 +439,24 @@ def test_animate_plays_a_prescribed_motion(monkeypatch, recorded):
     assert "<img" in animate(run, max_frames=4).data
 
 
+def test_jshtml_is_matplotlibs_player_without_its_link_to_another_host():
+    from matplotlib.animation import FuncAnimation
+    from matplotlib.figure import Figure
+
+    from vtolbook.animation import jshtml
+
+    fig = Figure(figsize=(2, 1.5), dpi=40)
+    line, = fig.subplots().plot([0, 1], [0, 0])
+    anim = FuncAnimation(fig, lambda k: line.set_ydata([k, -k]), frames=3)
+    stock = anim.to_jshtml()
+    assert re.search(r'href="https?://', stock)      # what matplotlib links, and jshtml removes
+    html = jshtml(anim)
+    assert "<script" in html and "fa-play" in html
+    assert not re.search(r'(href|src)="https?://', html), re.findall(r'https?://[^"]+', html)
+    with pytest.raises(TypeError, match="FuncAnimation"):
+        jshtml(fig)
+
+
 def test_the_player_requests_nothing_from_another_host(params):
     """matplotlib's HTML player links Font Awesome from a CDN; animate leaves the link out."""
     run = simulate(params, lambda t, x: params.hover_rotor_forces, 0.2)

@@ -220,3 +220,13 @@ def test_the_book_reads_the_same_cells_as_jupyterlab(chapter, request):
     count = lambda cells: sum(c.cell_type == "code" for c in cells)  # noqa: E731
     assert count(book.cells) == count(nb.cells), \
         f"{path.name}: the book reads {count(book.cells)} code cells, jupytext {count(nb.cells)}"
+
+
+def test_no_html_player_links_another_host(chapter):
+    """matplotlib's ``to_jshtml()`` links a stylesheet from a CDN: chapters go through
+    ``vtolbook.animation.jshtml`` (or ``animate``), which leave it out."""
+    _, nb, _, _ = chapter
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            calls = re.findall(r"\.to_jshtml\(|\.to_html5_video\(", cell.source)
+            assert calls == [], cell.source[:120]

@@ -57,6 +57,7 @@ __all__ = [
     "Trajectory",
     "trajectory",
     "animate",
+    "jshtml",
     "snapshot",
 ]
 
@@ -765,6 +766,31 @@ def animate(
     # another host, which fails offline (JupyterLab ships the same icon font itself)
     html = _REMOTE_STYLESHEET.sub("", html)
     return HTML(html + _repaint_when_visible(html))
+
+
+def jshtml(anim: FuncAnimation, **kwargs) -> str:
+    """Return ``anim.to_jshtml(**kwargs)`` without its link to another host.
+
+    matplotlib's HTML player links the Font Awesome stylesheet for its button icons from a
+    CDN (``maxcdn.bootstrapcdn.com``): a request to another host, which fails offline and
+    which the book must not make. JupyterLab ships the same icon font, so the buttons keep
+    their icons there.
+
+    Parameters
+    ----------
+    anim : matplotlib.animation.FuncAnimation
+        The animation.
+    **kwargs
+        Passed to ``to_jshtml`` (``fps``, ``embed_frames``, ``default_mode``).
+
+    Returns
+    -------
+    str
+        The player's HTML, for ``IPython.display.HTML``.
+    """
+    if not isinstance(anim, FuncAnimation):
+        raise TypeError(f"jshtml needs a matplotlib FuncAnimation, got {type(anim).__name__}")
+    return _REMOTE_STYLESHEET.sub("", anim.to_jshtml(**kwargs))
 
 
 # JupyterLab's windowed notebook renders an output that arrives while its cell is off
