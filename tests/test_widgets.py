@@ -18,6 +18,7 @@ from vtolbook.widgets import (
     TextCache,
     encode_png,
     fast_text_supported,
+    image_bytes,
     panel,
     show_png,
     slider,
@@ -171,11 +172,14 @@ def returned_figure_panel():
 def test_panel_returned_figure_updates_image_in_place():
     box, seen = returned_figure_panel()
     assert isinstance(box, Panel) and isinstance(box, widgets.VBox)
-    first = box.image.value
+    # sent as a data: URL (the browser shows it without a blob URL's round trips)
+    assert box.image.format == "url" and bytes(box.image.value).startswith(
+        b"data:image/png;base64,")
+    first = image_bytes(box.image)
     assert first[:8] == b"\x89PNG\r\n\x1a\n" and seen == [1.0]
     a = box.children[0].children[0]
     a.value = 1.5
-    assert seen[-1] == pytest.approx(1.5) and box.image.value != first
+    assert seen[-1] == pytest.approx(1.5) and image_bytes(box.image) != first
     renderer = next(iter(box._images.values()))
     assert (renderer.full_draws, renderer.blits) == (1, 1)
     assert box.out.outputs == ()
@@ -183,6 +187,15 @@ def test_panel_returned_figure_updates_image_in_place():
     bundle = box._repr_mimebundle_()
     assert "application/vnd.jupyter.widget-view+json" in bundle
     assert base64.b64decode(bundle["image/png"]) == first
+
+
+def test_image_bytes_of_binary_and_data_url_images():
+    png = encode_png(np.zeros((2, 3, 4), dtype=np.uint8))
+    assert image_bytes(widgets.Image(value=png, format="png")) == png
+    url = b"data:image/png;base64," + base64.b64encode(png)
+    assert image_bytes(widgets.Image(value=url, format="url")) == png
+    with pytest.raises(ValueError, match="not a base64 data: URL"):
+        image_bytes(widgets.Image(value=b"https://example.org/a.png", format="url"))
 
 
 def test_panel_coalesces_changes_that_arrive_during_a_redraw():
@@ -215,7 +228,7 @@ def test_panel_old_form_show_png_and_outputs():
         show_png(fig)
 
     box = panel(draw, a=slider("a", 0.0, 0.0, 1.0, 0.1))
-    first = box.image.value
+    first = image_bytes(box.image)
     assert first[:4] == b"\x89PNG" and box.out.outputs == ()
     box.children[0].children[0].value = 0.8
     assert box.image.value != first

@@ -18,7 +18,10 @@ The pattern every chapter uses (PROTOCOL convention 3)::
 How a move is redrawn (:class:`FigureImage`): the figure's static parts (axes, ticks,
 labels, every artist without ``animated=True``) are rendered once with Agg and kept as a
 background; on a move only the animated artists are drawn over it (blitting) and the pixels
-are encoded as a fast PNG, which replaces the value of an :class:`ipywidgets.Image` in place.
+are encoded as a fast PNG, which replaces the value of an :class:`ipywidgets.Image` in place,
+sent as a ``data:`` URL (``format="url"``): the browser then has the new pixels at once,
+where raw bytes would make the Image view register a blob URL and fetch it back through
+the browser process before the figure could change (see :func:`image_bytes`).
 That costs about 1 ms of drawing plus 2 ms of encoding, against 30-40 ms for a full
 redraw and ``savefig``. Anything that changes a static part (a limit, a tick, a title that
 is not animated, ``ax.cla()``) marks the figure stale, and the next move redraws the
@@ -83,7 +86,7 @@ from matplotlib.figure import Figure, SubFigure
 from PIL import Image as PILImage
 
 __all__ = ["slider", "int_slider", "panel", "Panel", "FigureImage", "TextCache", "TEXT_CACHE",
-           "fast_text_supported", "encode_png", "show_png"]
+           "fast_text_supported", "encode_png", "show_png", "image_bytes"]
 
 #: Resolution of the panels' images (dots per inch); show_png's default as well.
 PANEL_DPI = 80
@@ -737,6 +740,7 @@ class Panel(widgets.VBox):
         self._controls = controls
         self._dpi = dpi
         self._fmt = fmt
+        self._transport = "data"
         self._images: dict[int, FigureImage] = {}
         self._shown: list[Figure] = []
         self._busy = False
@@ -750,6 +754,17 @@ class Panel(widgets.VBox):
         self._update(first=True)
         for control in controls.values():
             control.observe(self._on_change, names="value")
+
+    def _send_image(self, encoded: bytes) -> None:
+        if self._transport == "data":
+            with self.image.hold_sync():
+                self.image.format = "url"
+                self.image.value = (f"data:image/{self._fmt};base64,".encode("ascii")
+                                    + base64.b64encode(encoded))
+        else:
+            with self.image.hold_sync():
+                self.image.format = self._fmt
+                self.image.value = encoded
 
     # What show_png calls when it runs inside this panel's draw.
     def _show(self, fig: Figure) -> None:
@@ -802,9 +817,10 @@ class Panel(widgets.VBox):
             figures.insert(0, result)
         if figures and error is None:
             renderer = self._image_of(figures[0])
-            self.image.value = renderer.render()
+            encoded = renderer.render()
+            self._send_image(encoded)
             if first:
-                self._first_png = self.image.value
+                self._first_png = encoded
             if self.image.layout.display == "none":  # the first figure shown
                 self.image.layout = widgets.Layout(width=f"{renderer.size[0]}px")
         outputs = self._outputs(captured, extra=figures[1:] if error is None else [],
@@ -876,6 +892,26 @@ def panel(draw: Callable[..., object], **controls: widgets.ValueWidget) -> Panel
             raise TypeError(f"panel(): control {name!r} is a {type(control).__name__}, "
                             "not a value widget (use slider() or int_slider())")
     return Panel(draw, controls)
+
+
+def image_bytes(image: widgets.Image) -> bytes:
+    """Return the encoded image (PNG or JPEG bytes) an ``ipywidgets.Image`` shows.
+
+    A panel sends its figure as a ``data:`` URL (``format="url"``, see :class:`Panel`);
+    other images hold the encoded bytes themselves.
+
+    Raises
+    ------
+    ValueError
+        If the image shows a URL that is not a base64 ``data:`` URL (nothing to decode).
+    """
+    value = bytes(image.value)
+    if image.format != "url":
+        return value
+    head, sep, data = value.partition(b",")
+    if not (head.startswith(b"data:image/") and head.endswith(b";base64") and sep):
+        raise ValueError(f"image shows the URL {value[:60]!r}..., not a base64 data: URL")
+    return base64.b64decode(data)
 
 
 def show_png(fig: Figure, dpi: float = PANEL_DPI) -> None:

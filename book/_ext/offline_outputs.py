@@ -94,6 +94,8 @@ def save_panel_frames(path: str, frames_per_slider: int = FRAMES_PER_SLIDER) -> 
     from ipywidgets.widgets.widget import _instances
     from PIL import Image as PILImage
 
+    from vtolbook.widgets import image_bytes
+
     live = list(_instances.values())
     inside = {id(c) for w in live for c in getattr(w, "children", ())}
     found = {}
@@ -108,7 +110,7 @@ def save_panel_frames(path: str, frames_per_slider: int = FRAMES_PER_SLIDER) -> 
 
         def shot(image=images[0]):
             buf = io.BytesIO()
-            PILImage.open(io.BytesIO(image.value)).save(buf, format="PNG", optimize=True)
+            PILImage.open(io.BytesIO(image_bytes(image))).save(buf, format="PNG", optimize=True)
             return base64.b64encode(buf.getvalue()).decode("ascii")
 
         panel = {}
