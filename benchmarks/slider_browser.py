@@ -10,9 +10,11 @@ screen. It is measured in the page (no polling from Python).
 The baseline, in the same run: the same chapter with ``vtolbook.widgets.panel`` replaced by
 the naive way, ``ipywidgets.interactive(draw, auto_display)`` (what ``@interact`` does):
 the returned figure is displayed by the inline backend (full draw, tight bounding box,
-default PNG) into an output area that is cleared and re-filled on every move. The floor,
+default PNG) into an output area that is cleared and re-filled on every move. The floors,
 also in the same run: an ``ipywidgets.Image`` swapped between two precomputed PNGs on every
-move (comm round trip + decode + paint, no computation at all).
+move (comm round trip + decode + paint, no computation at all), sent as the panels send
+their figure (a ``data:`` URL), and, for comparison, as raw bytes (which the Image view
+turns into a blob URL: the panels' way until 2026-12-24).
 
 It also holds a key down (30 key events a second for 2 s) on each chapter's first panel,
 both ways, and reports how many figures were shown and how long after the last key event
@@ -59,6 +61,7 @@ _vw.panel = lambda draw, **controls: _widgets.interactive(draw, {"auto_display":
 '''
 
 FLOOR_NOTEBOOK = '''\
+import base64
 import io
 import ipywidgets as widgets
 import numpy as np
@@ -69,11 +72,17 @@ fig = Figure(figsize=(10, 3.2)); ax = fig.subplots(); ax.plot(np.sin(np.linspace
 pngs = [FigureImage(fig).render()]
 ax.plot(np.cos(np.linspace(0, 9, 200))); pngs.append(FigureImage(fig).render())
 control = slider("floor", 50.0, 0.0, 100.0, 1.0)
-image = widgets.Image(value=pngs[0], format="png")
+if {as_url}:   # as a panel sends its figure
+    pngs = [b"data:image/png;base64," + base64.b64encode(png) for png in pngs]
+image = widgets.Image(value=pngs[0], format="url" if {as_url} else "png")
 control.observe(lambda change: setattr(image, "value", pngs[int(change["new"]) % 2]), "value")
 box = widgets.VBox([control, image]); box.add_class("vtolbook-panel")
 box
 '''
+
+
+#: The floors' notebooks: whether each sends its PNGs as data: URLs (as the panels do).
+FLOORS = {"floor": True, "floor-bytes": False}
 
 
 def chapter_paths(selection: list[str]) -> list[Path]:
@@ -90,10 +99,12 @@ def prepare(root: Path, chapters: list[Path]) -> None:
         nb = jupytext.read(chapter)
         nb.cells.insert(0, nbformat.v4.new_code_cell(NAIVE_CELL))
         nbformat.write(nb, root / f"{chapter.stem}.naive.ipynb")
-    floor = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(FLOOR_NOTEBOOK)])
-    floor.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
-                                    "language": "python"}
-    nbformat.write(floor, root / "floor.ipynb")
+    for name, as_url in FLOORS.items():
+        floor = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
+            FLOOR_NOTEBOOK.replace("{as_url}", str(as_url)))])
+        floor.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                        "language": "python"}
+        nbformat.write(floor, root / f"{name}.ipynb")
 
 
 def p90(values: list[float]) -> float:
@@ -152,8 +163,9 @@ def main() -> int:
     try:
         with lab.LabServer(root) as server, sync_playwright() as pw:
             browser = lab.launch_chromium(pw)
-            results["floor"] = measure_notebook(browser, server, "floor.ipynb", args.presses,
-                                                hold=False)
+            for name in FLOORS:
+                results[name] = measure_notebook(browser, server, f"{name}.ipynb",
+                                                 args.presses, hold=False)
             for chapter in chapters:
                 fast = measure_notebook(browser, server, chapter.name, args.presses,
                                         hold=not args.no_hold)
@@ -170,8 +182,10 @@ def main() -> int:
     print(f"slider latency, key press -> new figure on screen, {args.presses} presses per "
           f"panel (load average {results['load_before'][0]:.1f} before, "
           f"{results['load_after'][0]:.1f} after, {os.cpu_count()} cores)")
-    print(f"floor (Image widget, precomputed PNG): median {floor['median_ms']:.0f} ms, "
-          f"p90 {floor['p90_ms']:.0f} ms")
+    raw = results["floor-bytes"]["panels"][0]
+    print(f"floor (Image widget, precomputed PNG as a data: URL): median "
+          f"{floor['median_ms']:.0f} ms, p90 {floor['p90_ms']:.0f} ms; as raw bytes (blob URL): "
+          f"median {raw['median_ms']:.0f} ms, p90 {raw['p90_ms']:.0f} ms")
     print(f"{'chapter':28s} {'panel (first slider)':28s} {'median':>7s} {'p90':>6s}  "
           f"{'interact':>8s} {'p90':>6s}  {'ratio':>5s}  goal")
     for name, res in results["chapters"].items():

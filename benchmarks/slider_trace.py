@@ -1,23 +1,31 @@
 """Where a slider move's time goes in the browser: a timeline of one key press, per stage.
 
-Opens each notebook given (chapters of ``notebooks/``, by number, or ``floor`` for the
-benchmark's floor) in JupyterLab in headless Chromium, runs it, and presses an arrow key
-``--presses`` times on the first panel's first slider. For each press it records, in the
-page, with one clock (the system clock: ``performance.timeOrigin + performance.now()`` in
-the page, the kernel's message headers' ``date``):
+Opens each notebook given (chapters of ``notebooks/``, by number, or ``floor`` /
+``floor-bytes`` for ``slider_browser.py``'s floors) in JupyterLab in headless Chromium, runs
+it, and presses an arrow key ``--presses`` times on the first panel's first slider. For
+each press it records, in the page, with one clock (the system clock:
+``performance.timeOrigin + performance.now()`` in the page, the kernel's message headers'
+``date``):
 
 * ``key``: the key event's timestamp;
 * ``sent``: the widget's ``comm_msg`` (update) handed to the kernel connection;
 * kernel side, from the headers of the messages it sends: ``busy`` (the kernel took the
   message), ``echo`` (ipywidgets' ``echo_update``), ``image`` (the update that carries the
   new image), ``idle``;
-* browser side again: ``recv`` (the image message arrived at the connection), ``src`` (the
-  ``<img>``'s ``src`` changed: blob URL made), ``decoded`` (``img.decode()`` resolved) and
-  ``frame`` (the next animation frame: what ``slider_browser.py`` counts as shown);
+* browser side again: ``recv`` (the image message arrived at the connection), ``src``
+  (the ``<img>``'s ``src`` changed), ``loaded`` (its load event), ``decoded``
+  (``img.decode()`` resolved) and ``frame`` (the next animation frame: what
+  ``slider_browser.py`` counts as shown);
 
 and prints the median of each stage's duration, the bytes of the image message and of
-everything else the kernel sent per move. ``--trace FILE`` also writes a Chrome trace
-(CDP tracing: input, parsing, image decode, layout, paint) of the presses.
+everything else the kernel sent per move, the kernel's own wall and CPU time per redraw,
+and the CPU time per press of each process (Chromium's renderer, browser and GPU
+processes, the server, the kernels): load-robust where the wall clock is not.
+``--variants blob,data`` switches the panels between sending raw bytes (a blob URL in the
+page) and a ``data:`` URL, interleaved in the same page (``--rounds``). ``--trace DIR``
+writes a Chrome trace (CDP: input, scripts, layout, paint, image decode) per notebook
+and variant of the last round and prints the CPU time per press of Chromium's threads.
+The tracing itself costs time; take timings from runs without it.
 
 Run: ``.venv/bin/python benchmarks/slider_trace.py 01 05 08 floor [--presses 15]``
 """
@@ -266,7 +274,8 @@ def process_cpu_s() -> dict[str, float]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("notebooks", nargs="+", help="chapter numbers, or 'floor'")
+    parser.add_argument("notebooks", nargs="+",
+                        help="chapter numbers, or 'floor' / 'floor-bytes' (slider_browser's)")
     parser.add_argument("--presses", type=int, default=15)
     parser.add_argument("--pause", type=float, default=0.3, help="rest between presses (s)")
     parser.add_argument("--rounds", type=int, default=1, help="interleaved rounds")
@@ -281,9 +290,10 @@ def main() -> int:
         return 2
     from playwright.sync_api import sync_playwright
 
-    chapters = slider_browser.chapter_paths([n for n in args.notebooks if n != "floor"])
-    names = {n: (next(c.name for c in chapters if c.name.startswith(n)) if n != "floor"
-                 else "floor.ipynb") for n in args.notebooks}
+    floors = slider_browser.FLOORS
+    chapters = slider_browser.chapter_paths([n for n in args.notebooks if n not in floors])
+    names = {n: (f"{n}.ipynb" if n in floors else
+                 next(c.name for c in chapters if c.name.startswith(n))) for n in args.notebooks}
     root = Path(tempfile.mkdtemp(prefix="vtolbook-trace-"))
     slider_browser.prepare(root, chapters)
     results: dict = {"load_before": os.getloadavg(), "rows": {}, "cpu": {}}
