@@ -257,6 +257,69 @@ def test_state_space_unsaturated_without_log_flies_the_same_both_ways(kind):
     assert not fast.saturated.any() and fast.log == {}
 
 
+#: GUST and a wobbling torque as signals of vtolbook.signals: simulate samples them once
+#: before the flight (dynamics._disturbance_samples) instead of calling them at each sample.
+GUST_SIGNALS = signals.stack(signals.sine(0.3, period=1.7, offset=0.5),
+                             signals.step(-8.0, start=1.0) - signals.step(-8.0, start=3.0),
+                             signals.ramp(0.01, start=0.5))
+
+
+def called(disturbance):
+    """The same disturbance as a plain callable, which simulate calls at every sample."""
+    return lambda t: disturbance(t)
+
+
+@pytest.mark.parametrize("vehicle", VEHICLES.values(), ids=VEHICLES.keys())
+@pytest.mark.parametrize("kind", ["StateFeedback, integrators", "ObserverFeedback"])
+def test_a_sampled_disturbance_flies_as_the_called_one(kind, vehicle):
+    runs, ctls = [], []
+    for disturbance in (GUST_SIGNALS, called(GUST_SIGNALS)):
+        ctls.append(SS_KINDS[kind](HARD))
+        runs.append(simulate(vehicle, ctls[-1], T, disturbance=disturbance))
+    assert runs[0].saturated.any()  # the gust pushes the rotors to their limits
+    assert_same_results(*runs)
+    assert_same_state_space_state(*ctls)
+    # the disturbance recorded is the signals' values at each sample
+    np.testing.assert_array_equal(runs[0].disturbance,
+                                  [GUST_SIGNALS(t) for t in runs[0].t.tolist()])
+
+
+def test_a_sampled_disturbance_flies_the_contract_path_too():
+    fast = simulate(UNBALANCED, Contract(SuccessiveLoopClosure(P, GAINS, SOFT)), 2.0,
+                    disturbance=GUST_SIGNALS, log=False)
+    plain = simulate(UNBALANCED, Contract(SuccessiveLoopClosure(P, GAINS, SOFT)), 2.0,
+                     disturbance=called(GUST_SIGNALS), log=False)
+    assert_same_results(fast, plain)
+
+
+def test_disturbance_samples_are_taken_only_from_a_finite_stack_of_three():
+    t = np.arange(5) * 0.5
+    samples = dynamics._disturbance_samples(GUST_SIGNALS, t)
+    assert samples.shape == (5, 3)
+    assert samples.tolist() == [list(GUST_SIGNALS(v)) for v in t.tolist()]
+    assert dynamics._disturbance_samples(called(GUST_SIGNALS), t) is None
+    assert dynamics._disturbance_samples(signals.stack(1.0, 2.0), t) is None
+    assert dynamics._disturbance_samples(signals.stack(1.0, 2.0, 3.0, 4.0), t) is None
+    # a stack that overflows to infinity is called at each sample, which names the time
+    overflowing = signals.stack(0.0, 2 * signals.ramp(1e308, start=0.4), 0.0)
+    assert np.isfinite(dynamics._disturbance_samples(overflowing, t[:3])).all()
+    assert dynamics._disturbance_samples(overflowing, t) is None  # 2.2e308 at 1.5 s: inf
+
+
+@pytest.mark.parametrize("disturbance, message", [
+    (signals.stack(1.0, 2.0), "must return three numbers"),
+    # 2e308 at t = 0: infinite before the vehicle could diverge
+    (signals.stack(0.0, 0.0, 2 * signals.ramp(1e308, start=-1.0)), "non-finite values"),
+], ids=["two signals", "overflow"])
+def test_a_bad_disturbance_stack_fails_as_its_calls_do(disturbance, message):
+    errors = []
+    for d in (disturbance, called(disturbance)):
+        with pytest.raises(ValueError, match=message) as info:
+            simulate(P, SS_KINDS["StateFeedback"]((0.0, 0.0)), 1.0, disturbance=d)
+        errors.append(str(info.value))
+    assert errors[0] == errors[1]
+
+
 def test_state_feedback_with_noise_still_says_it_needs_the_state():
     ctl = SS_KINDS["StateFeedback"]((0.0, 0.0))
     assert ctl._flight([0.0, 0.01], False, True) is None  # flown by its __call__

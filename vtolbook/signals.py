@@ -340,9 +340,16 @@ class Stack:
         t = np.asarray(t, dtype=float)
         return np.stack([s._array(t) for s in self.signals], axis=-1)
 
+    def _samples(self, t: np.ndarray) -> np.ndarray:
+        """Return the signals at the ``n`` times ``t``: an ``(n, k)`` array, to the bit.
+
+        Each value is what the call gives at that time (see :meth:`Signal._samples`).
+        """
+        return np.stack([s._samples(t) for s in self.signals], axis=-1)
+
     def _rows(self, t: np.ndarray) -> list[list[float]]:
         """Return one list of floats per time in ``t``: what the call gives there, to the bit."""
-        return np.stack([s._samples(t) for s in self.signals], axis=-1).tolist()
+        return self._samples(t).tolist()
 
     def __repr__(self):
         return "stack(" + ", ".join(repr(s) for s in self.signals) + ")"
