@@ -15,6 +15,7 @@ float mixer against :mod:`vtolbook.forces`.
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -304,6 +305,12 @@ def test_disturbance_samples_are_taken_only_from_a_finite_stack_of_three():
     overflowing = signals.stack(0.0, 2 * signals.ramp(1e308, start=0.4), 0.0)
     assert np.isfinite(dynamics._disturbance_samples(overflowing, t[:3])).all()
     assert dynamics._disturbance_samples(overflowing, t) is None  # 2.2e308 at 1.5 s: inf
+    # quietly: an overflow (inf) or inf - inf (NaN) is no warning, the flight reports it
+    nan = signals.stack(0.0, 2 * signals.ramp(1e308, start=0.4) - 2 * signals.ramp(1e308), 0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert dynamics._disturbance_samples(overflowing, t) is None
+        assert dynamics._disturbance_samples(nan, t) is None
 
 
 @pytest.mark.parametrize("disturbance, message", [

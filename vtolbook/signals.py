@@ -345,7 +345,7 @@ class Stack:
 
         Each value is what the call gives at that time (see :meth:`Signal._samples`).
         """
-        return np.stack([s._samples(t) for s in self.signals], axis=-1)
+        return np.stack([s._samples(t) for s in self.signals], axis=1)  # t is 1-D
 
     def _rows(self, t: np.ndarray) -> list[list[float]]:
         """Return one list of floats per time in ``t``: what the call gives there, to the bit."""
