@@ -144,6 +144,9 @@ def test_force_channels_refuse_other_input_matrices(sys):
     with pytest.raises(ValueError, match="^force_channels expects the quadcopter model with 6 "
                        "states and 4 rotor inputs, got 6 states and 3 inputs$"):
         q.force_channels(control.ss(sys.A, sys.B[:, :3], sys.C, 0))
+    with pytest.raises(TypeError, match="^force_channels expects a control.StateSpace "
+                       r"\(the quadcopter model\), got TransferFunction$"):
+        q.force_channels(control.tf([1.0], [1.0, 1.0]))
 
 
 def test_rotor_map_and_the_yaw_pattern():
@@ -233,6 +236,9 @@ def test_eigen_multiplicities_tolerance_from_both_sides():
     assert e.value.imag == 0.0
     (e,) = q.eigen_multiplicities(np.array([[2j * tol]]), tol=tol)
     assert e.value.imag == 2 * tol
+    # the same tolerance for the rank: a coupling of tol (inclusive) is no Jordan block
+    assert counts(np.array([[0.0, tol], [0.0, 0.0]])) == [(2, 2)]
+    assert counts(np.array([[0.0, 1.5 * tol], [0.0, 0.0]])) == [(2, 1)]
 
 
 def test_controllable_and_observable_and_which_rotors_matter(sys):
@@ -474,6 +480,11 @@ def test_rise_time_scales_out_the_final_value_and_counts_the_feedthrough():
     # starting exactly at the low level: its crossing is t = 0, not a failure
     at_low = control.ss([[-a]], [[a]], [[0.9]], [[0.1]])     # final value 1, y(0) = 0.1
     assert q.rise_time(at_low) == pytest.approx(-math.log(1 - 0.8 / 0.9) / a, rel=1e-10)
+    # a fast lag (2 ms) to the same relative accuracy: the crossings are found to far less
+    # than a millisecond (brentq's default xtol, 2e-12 s, would be 1e-9 of it)
+    a = 1000.0
+    assert q.rise_time(control.ss([[-a]], [[a]], [[1.0]], 0)) == pytest.approx(math.log(9) / a,
+                                                                                rel=1e-12)
 
 
 def test_rise_time_to_the_first_crossing_of_the_final_value():
@@ -690,6 +701,53 @@ def test_fly_follows_a_reference_function(design):
         flight.state("theta")
     integers = q.fly(q.QuadParams(), K, N, lambda t: (0, 0, 1), 0.01)
     assert integers.reference.dtype == np.float64
+
+
+def test_a_reference_function_flies_the_loop_with_and_without_the_limit(design):
+    """A reference that moves after t = 0 and again later, small enough that no rotor
+    clips: the flight with the limit, the one without, and the loop by hand are the same
+    (each sample's command uses that sample's reference, the first one r(0))."""
+    K, N, _ = design
+    p = q.QuadParams()
+    reference = lambda t: [0.01 + 0.01 * (t > 0), 0.0, 0.01 - 0.02 * (t > 0.2)]  # noqa: E731
+    clipped = q.fly(p, K, N, reference, 0.5, dt=0.01)
+    linear = q.fly(p, K, N, reference, 0.5, dt=0.01, saturate=False)
+    t, xs, cmds = _fly_by_hand(p, K, N, reference, 0.5, 0.01, np.zeros(6), saturate=False)
+    assert not clipped.saturated.any() and np.abs(xs[1]).max() > 0
+    for flight in (clipped, linear):
+        np.testing.assert_allclose(flight.x, xs, rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(flight.thrust_cmd, cmds, rtol=1e-9, atol=1e-15)
+
+
+def test_inputs_that_are_not_real_numbers_are_refused_by_name(sys, design):
+    """Complex or text entries are an error naming the argument (not a ComplexWarning and
+    a cut imaginary part, nor text read as numbers); integers are real numbers."""
+    K, N, L = design
+    p = q.QuadParams()
+    calls = {
+        "thrusts": lambda bad: q.specific_forces(bad(4)),
+        "forces": lambda bad: q.rotor_thrusts(bad(3)),
+        "K": lambda bad: q.closed_loop(sys, bad(K), N),
+        "N": lambda bad: q.meta_system(sys, K, L, bad(N)),
+        "x0": lambda bad: q.fly(p, K, N, [0, 0, 0], 0.01, x0=bad(6)),
+        "xhat0": lambda bad: q.fly(p, K, N, [0, 0, 0], 0.01, L=L, xhat0=bad(6)),
+    }
+    for name, call in calls.items():
+        for bad, dtype in ((lambda a: np.ones(np.shape(a)) + 1j, "complex128"),
+                           (lambda a: np.full(np.shape(a), "1"), "<U1")):
+            message = rf"^{name} must be real numbers, got dtype {dtype}$"
+            with pytest.raises(TypeError, match=message):
+                call(bad)
+    np.testing.assert_array_equal(q.rotor_thrusts([0, 0, 4]), q.rotor_thrusts([0.0, 0.0, 4.0]))
+
+
+def test_a_repeated_complex_pole_is_named_as_complex():
+    """``_check_poles`` for a larger system than the quadcopter's (8 poles, rank B = 3): a
+    complex pair repeated 4 times is refused, and the message names the complex pole."""
+    poles = [-1 + 1j] * 4 + [-1 - 1j] * 4
+    with pytest.raises(ValueError, match=r"^eight: pole \(-1-1j\) is repeated 4 times, but "
+                       "rank B = 3: "):
+        q._check_poles(poles, 8, 3, "eight")
 
 
 def test_affine_fill_of_no_samples_writes_nothing():

@@ -88,9 +88,32 @@ def test_fly_equals_the_loop_sample_by_sample(case, saturate):
         np.testing.assert_array_equal(flight.saturated[clear], ((CMD < lo) | (CMD > hi))[clear])
 
 
-def test_the_chapters_flight_has_a_few_pieces_and_saturates_in_several():
+@pytest.fixture
+def pieces(monkeypatch):
+    """The pieces ``_clipped_pieces`` evaluates: ``(k, H, V)`` of each ``_affine_fill`` call."""
+    calls, fill = [], q._affine_fill
+
+    def recording(A, e, V, k, H):
+        calls.append((k, H, V))
+        return fill(A, e, V, k, H)
+
+    monkeypatch.setattr(q, "_affine_fill", recording)
+    return calls
+
+
+def doubling(steps):
+    """The look-ahead of pieces that hold: ``_PIECE`` samples, doubled after each."""
+    out, horizon = [], q._PIECE
+    while sum(out) < steps:
+        out.append(min(horizon, steps - sum(out)))
+        horizon *= 2
+    return out
+
+
+def test_the_chapters_flight_has_a_few_pieces_and_saturates_in_several(pieces):
     """The panel's flight (section 15.9) is what the fast path is for: the clipping changes
-    a handful of times over 1201 samples, and more than one set of rotors is clipped."""
+    a handful of times over 1201 samples, and more than one set of rotors is clipped. Each
+    piece ends at the first sample whose clipping differs (or where its look-ahead ends)."""
     p = q.QuadParams.report()
     plant = q.model(p)
     K = q.state_feedback(plant, POLES)
@@ -102,6 +125,25 @@ def test_the_chapters_flight_has_a_few_pieces_and_saturates_in_several():
     changes = np.any(pattern[1:] != pattern[:-1], axis=1).sum()
     assert 2 <= changes <= 30
     assert len({tuple(row) for row in pattern}) >= 3
+    starts = [k for k, _, _ in pieces] + [flight.t.size - 1]
+    assert len(pieces) <= changes + 2 * len(doubling(flight.t.size - 1))
+    for (k, H, _), end in zip(pieces, starts[1:], strict=True):
+        assert np.all(pattern[k:end] == pattern[k])
+        assert end == k + H or np.any(pattern[end] != pattern[k])
+
+
+def test_a_command_at_the_end_of_the_band_is_not_clipped(pieces):
+    """Commands held exactly at ``T_min`` and ``T_max`` need no clipping: the flight is one
+    stretch, evaluated in pieces of doubling length, and equals the loop."""
+    lo, hi = -1.0, 1.0
+    big = np.zeros((5, 5))
+    big[0, 0], big[0, 1:] = 0.5, 0.1                      # one state, driven by the commands
+    u = np.array([0.1, lo, hi, 0.2, -0.2])                # the commands stay at u[1:]
+    v0 = np.r_[0.0, u[1:]]
+    V = q._clipped_pieces(big, v0, u, lo, hi, 300)
+    W = q._clipped_loop(big, v0, np.tile(u, (301, 1)), lo, hi, 0, np.empty((301, 5)))
+    np.testing.assert_allclose(V, W, rtol=1e-14, atol=1e-15)
+    assert [H for _, H, _ in pieces] == doubling(300)
 
 
 def test_a_diverging_flight_names_the_time_the_loop_would():
@@ -127,6 +169,9 @@ def test_clipped_pieces_fall_back_to_the_loop_when_a_power_overflows():
     rng = np.random.default_rng(5)
     big = np.diag([10.0] + [0.5] * 7)
     big[1:, 1:] += 0.05 * rng.standard_normal((7, 7))
+    # and a slowly decaying rotation: the state still moves where the loop takes over
+    big[1:3, 1:3] = 0.999 * np.array([[np.cos(0.3), -np.sin(0.3)], [np.sin(0.3), np.cos(0.3)]])
+    big[1:3, 3:] = big[3:, 1:3] = 0.0
     v0, u = rng.standard_normal(8), rng.standard_normal(8)
     v0[0] = u[0] = 0.0
     V = q._clipped_pieces(big, v0, u, -np.inf, np.inf, 2000)

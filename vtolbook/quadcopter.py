@@ -207,6 +207,22 @@ def _params(params: QuadParams | None) -> QuadParams:
     return params
 
 
+def _real(value, name: str) -> np.ndarray:
+    """Return ``value`` as an array of real numbers, integers kept.
+
+    Every use of such an array is a product with a float64 array, which makes it float64.
+
+    Raises
+    ------
+    TypeError
+        If the entries are not real numbers (complex, strings, objects); names ``name``.
+    """
+    a = np.asarray(value)
+    if not np.issubdtype(a.dtype, np.number) or np.iscomplexobj(a):
+        raise TypeError(f"{name} must be real numbers, got dtype {a.dtype}")
+    return a
+
+
 def force_map(params: QuadParams | None = None) -> np.ndarray:
     """Return ``M`` (3, 4): specific forces ``(F_X/m, F_Y/m, F_Z/m) = M T`` (m/s^2).
 
@@ -235,11 +251,9 @@ def model(params: QuadParams | None = None) -> control.StateSpace:
     """
     p = _params(params)
     A = np.zeros((_N_STATES, _N_STATES))
-    for pos, vel, drag in zip(POSITION_INDEX, VELOCITY_INDEX,
-                              (p.drag_lat_per_mass, p.drag_lat_per_mass, p.drag_vert_per_mass),
-                              strict=True):
-        A[pos, vel] = 1.0                    # d(position)/dt = velocity
-        A[vel, vel] = -drag                  # drag
+    pos, vel = list(POSITION_INDEX), list(VELOCITY_INDEX)
+    A[pos, vel] = 1.0                                          # d(position)/dt = velocity
+    A[vel, vel] = [-p.drag_lat_per_mass, -p.drag_lat_per_mass, -p.drag_vert_per_mass]  # drag
     B = np.zeros((_N_STATES, _N_INPUTS))
     B[list(VELOCITY_INDEX), :] = force_map(p)
     C = np.zeros((_N_OUTPUTS, _N_STATES))
@@ -258,7 +272,7 @@ def _check_model(sys, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise ValueError(f"{what} expects the quadcopter model with {_N_STATES} states and "
                          f"{_N_INPUTS} rotor inputs, got {sys.nstates} states and "
                          f"{sys.ninputs} inputs")
-    return np.asarray(sys.A, float), np.asarray(sys.B, float), np.asarray(sys.C, float)
+    return sys.A, sys.B, sys.C                       # python-control's arrays are float64
 
 
 def force_channels(sys: control.StateSpace) -> tuple[np.ndarray, np.ndarray]:
@@ -301,7 +315,7 @@ def specific_forces(thrusts, params: QuadParams | None = None) -> np.ndarray:
 
     ``thrusts`` may have shape (4,) or (n, 4) (one row per sample).
     """
-    T = np.asarray(thrusts, dtype=float)
+    T = _real(thrusts, "thrusts")
     if T.shape[-1:] != (_N_INPUTS,):
         raise ValueError(f"thrusts must have 4 entries (T1..T4) in their last axis, "
                          f"got shape {T.shape}")
@@ -323,7 +337,7 @@ def rotor_thrusts(forces, params: QuadParams | None = None) -> np.ndarray:
     params : QuadParams, optional
         The coefficients; the report's by default.
     """
-    f = np.asarray(forces, dtype=float)
+    f = _real(forces, "forces")
     if f.shape[-1:] != (3,):
         raise ValueError(f"forces must have 3 entries (F_X/m, F_Y/m, F_Z/m) in their last "
                          f"axis, got shape {f.shape}")
@@ -356,7 +370,7 @@ class Eigenvalue(NamedTuple):
 
 def _square(A, what: str) -> np.ndarray:
     A = np.asarray(A, dtype=float) if np.isrealobj(A) else np.asarray(A, dtype=complex)
-    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.size == 0:
         raise ValueError(f"{what} must be a square matrix, got shape {A.shape}")
     if not np.all(np.isfinite(A)):
         raise ValueError(f"{what} contains NaN or infinity")
@@ -382,7 +396,7 @@ def eigen_multiplicities(A, *, tol: float = 1e-6) -> tuple[Eigenvalue, ...]:
         ``n - rank(A - lambda I)``.
     """
     A = _square(A, "A")
-    n = A.shape[0]
+    n = len(A)
     scale = tol * max(1.0, np.linalg.norm(A, 2))
     groups: list[list[complex]] = []
     for lam in sorted(np.linalg.eigvals(A), key=lambda v: (-v.real, v.imag)):
@@ -396,8 +410,8 @@ def eigen_multiplicities(A, *, tol: float = 1e-6) -> tuple[Eigenvalue, ...]:
     for group in groups:
         lam = complex(np.mean(group))
         if abs(lam.imag) <= scale:
-            lam = complex(lam.real, 0.0)
-        sv = np.linalg.svd(A - lam * np.eye(n), compute_uv=False)
+            lam = complex(lam.real)
+        sv = scipy.linalg.svdvals(A - lam * np.eye(n))
         geometric = int(np.sum(sv <= scale))
         result.append(Eigenvalue(lam, len(group), max(geometric, 1)))
     return tuple(result)
@@ -446,13 +460,12 @@ def pbh_ranks(sys: control.StateSpace, kind: str = "controllability") -> tuple[P
     """
     if not isinstance(sys, control.StateSpace):
         raise TypeError(f"expected a control.StateSpace, got {type(sys).__name__}")
-    A = np.asarray(sys.A, float)
-    n = A.shape[0]
+    A, n = sys.A, sys.nstates                          # python-control's arrays are float64
     if kind == "controllability":
-        other = np.asarray(sys.B, float)
+        other = sys.B
         stack = lambda M: np.hstack([M, other])        # noqa: E731
     elif kind == "observability":
-        other = np.asarray(sys.C, float)
+        other = sys.C
         stack = lambda M: np.vstack([M, other])        # noqa: E731
     else:
         raise ValueError(f"kind must be 'controllability' or 'observability', got {kind!r}")
@@ -462,7 +475,7 @@ def pbh_ranks(sys: control.StateSpace, kind: str = "controllability") -> tuple[P
 
 def is_stabilizable(sys: control.StateSpace) -> bool:
     """Whether every mode with ``Re(lambda) >= 0`` passes the PBH controllability test."""
-    return all(r.passes for r in pbh_ranks(sys, "controllability") if r.eigenvalue.real >= 0)
+    return all(r.passes for r in pbh_ranks(sys) if r.eigenvalue.real >= 0)
 
 
 def is_detectable(sys: control.StateSpace) -> bool:
@@ -539,15 +552,14 @@ def state_feedback(sys: control.StateSpace, poles) -> np.ndarray:
                 if not r.passes]
         raise ValueError(f"state_feedback: (A, B) is not controllable (rank {rank} of "
                          f"{_N_STATES}); the modes {lost} cannot be moved")
-    try:
-        K_v = control.place(A, B_v, p)
-    except ValueError as err:                                  # pragma: no cover - guarded
-        raise ValueError(f"state_feedback: place() failed for poles {p.tolist()}: {err}") from err
+    # the checks above (a controllable pair, conjugate pairs, no pole repeated more than
+    # rank B times) leave place() nothing to refuse
+    K_v = control.place(A, B_v, p)
     return np.linalg.pinv(M) @ K_v
 
 
 def _check_gain(K, rows: int, cols: int, name: str) -> np.ndarray:
-    K = np.asarray(K, dtype=float)
+    K = _real(K, name)
     if K.shape != (rows, cols):
         raise ValueError(f"{name} must have shape ({rows}, {cols}), got {K.shape}")
     if not np.all(np.isfinite(K)):
@@ -621,7 +633,7 @@ def meta_system(sys: control.StateSpace, K, L, N) -> control.StateSpace:
     A, B, C = _check_model(sys, "meta_system")
     K = _check_gain(K, _N_INPUTS, _N_STATES, "K")
     L = _check_gain(L, _N_STATES, _N_OUTPUTS, "L")
-    N = np.asarray(N, dtype=float)
+    N = _real(N, "N")
     if N.ndim != 2 or N.shape[0] != _N_INPUTS or N.shape[1] not in (_N_OUTPUTS, _N_STATES):
         raise ValueError(f"N must have shape (4, 3) (position reference) or (4, 6) (state "
                          f"reference, the report's F), got {N.shape}")
@@ -658,12 +670,12 @@ def rise_time(sys: control.StateSpace, *, input: int = 0, output: int = 0,
                          f"{sys.ninputs} inputs and {sys.noutputs} outputs")
     if not 0 <= low < high <= 1:
         raise ValueError(f"need 0 <= low < high <= 1, got low={low}, high={high}")
-    A, B = np.asarray(sys.A, float), np.asarray(sys.B, float)[:, [input]]
-    c, d = np.asarray(sys.C, float)[output], float(np.asarray(sys.D, float)[output, input])
+    A, B = sys.A, sys.B[:, [input]]                    # python-control's arrays are float64
+    c, d = sys.C[output], float(sys.D[output, input])
     poles = np.linalg.eigvals(A)
     if np.any(poles.real >= 0):
         raise ValueError(f"rise_time needs a stable system; poles {poles.tolist()}")
-    n = A.shape[0]
+    n = sys.nstates
     aug = np.zeros((n + 1, n + 1))
     aug[:n, :n], aug[:n, n:] = A, B
 
@@ -754,13 +766,13 @@ def _expm(M: np.ndarray) -> np.ndarray:
     matrix costs 0.03-40 ms (the most when OpenBLAS's threads wait for a loaded machine's
     cores).
     """
-    key = M.tobytes() + bytes(str(M.shape), "ascii")
+    key = M.tobytes()                     # float64 and square: the bytes fix the size too
     out = _EXPM_CACHE.get(key)
     if out is None:
         if len(_EXPM_CACHE) >= 64:
             _EXPM_CACHE.pop(next(iter(_EXPM_CACHE)))
         out = _EXPM_CACHE[key] = scipy.linalg.expm(M)
-        out.flags.writeable = False
+        out.setflags(write=False)
     return out
 
 
@@ -790,17 +802,16 @@ def _affine_fill(A: np.ndarray, e: np.ndarray, V: np.ndarray, k: int, H: int) ->
         np.matmul(V[k + 1:k + 1 + span], Am.T, out=block)
         block += offset
         m += span
-        if m < H:
-            with np.errstate(over="ignore", invalid="ignore"):
-                Am = Am @ Am
-            if not np.all(np.isfinite(Am)):
-                return m
+        with np.errstate(all="ignore"):                    # overflow expected: checked below
+            Am = Am @ Am
+        if not np.all(np.isfinite(Am)):
+            return m
     return H
 
 
 def _clipped_loop(big, v, nxt, lo, hi, k0: int, V: np.ndarray) -> np.ndarray:
     """Fill ``V[k0:]`` sample by sample from ``v``: clip the commands, one product, ``+ nxt[k]``."""
-    nz = big.shape[0] - _N_INPUTS
+    nz = len(big) - _N_INPUTS
     v = v.copy()
     cmd = slice(nz, None)
     for k in range(k0, V.shape[0]):                        # the hot loop: few numpy calls
@@ -816,7 +827,7 @@ def _clipped_pieces(big, v0, u, lo, hi, steps: int) -> np.ndarray:
     The commands are ``v[nz:]`` (the last four), ``u`` is constant; evaluated piece by piece
     of constant clipping (see above).
     """
-    n = big.shape[0]
+    n = len(big)
     nz = n - _N_INPUTS
     V = np.empty((steps + 1, n))
     V[0] = v0
@@ -836,8 +847,7 @@ def _clipped_pieces(big, v0, u, lo, hi, steps: int) -> np.ndarray:
             k += 1 + int(changed[0])
             horizon = _PIECE
         elif filled < H:                                   # diverging: sample by sample
-            nxt = np.zeros((steps + 1, n))
-            nxt[:-1] = u
+            nxt = np.broadcast_to(u, V.shape)
             return _clipped_loop(big, V[k + filled], nxt, lo, hi, k + filled, V)
         else:
             k += H
@@ -890,23 +900,24 @@ def fly(params: QuadParams, K, N, reference, t_final: float, *, L=None, x0=None,
     """
     p = _params(params)
     sys = model(p)
-    A, B, C = (np.asarray(m, float) for m in (sys.A, sys.B, sys.C))
+    A, B, C = sys.A, sys.B, sys.C                      # python-control's arrays are float64
     K = _check_gain(K, _N_INPUTS, _N_STATES, "K")
     N = _check_gain(N, _N_INPUTS, _N_OUTPUTS, "N")
     if not (math.isfinite(t_final) and t_final > 0):
         raise ValueError(f"t_final must be a positive duration in s, got {t_final!r}")
     if not (math.isfinite(dt) and 0 < dt <= t_final):
         raise ValueError(f"dt must lie in (0, t_final], got {dt!r}")
-    x_init = np.zeros(_N_STATES) if x0 is None else np.asarray(x0, float)
+    x_init = np.zeros(_N_STATES) if x0 is None else _real(x0, "x0")
     if x_init.shape != (_N_STATES,):
         raise ValueError(f"x0 must have shape (6,), got {x_init.shape}")
-    xh_init = x_init.copy() if xhat0 is None else np.asarray(xhat0, float)
+    xh_init = x_init.copy() if xhat0 is None else _real(xhat0, "xhat0")
     if xh_init.shape != (_N_STATES,):
         raise ValueError(f"xhat0 must have shape (6,), got {xh_init.shape}")
     steps = int(round(t_final / dt))
     t = np.arange(steps + 1) * dt
     if callable(reference):
         r = np.array([np.broadcast_to(np.asarray(reference(tk), float), (3,)) for tk in t])
+        r_const = None
     else:
         r_const = np.asarray(reference, float)
         if r_const.shape != (_N_OUTPUTS,):
@@ -921,7 +932,7 @@ def fly(params: QuadParams, K, N, reference, t_final: float, *, L=None, x0=None,
         L = _check_gain(L, _N_STATES, _N_OUTPUTS, "L")
         A_w = np.block([[A, np.zeros_like(A)], [L @ C, A - L @ C]])
         B_w = np.vstack([B, B])
-    nz = A_w.shape[0]
+    nz = len(A_w)
     aug = np.zeros((nz + _N_INPUTS, nz + _N_INPUTS))
     aug[:nz, :nz], aug[:nz, nz:] = A_w, B_w
     step = _expm(aug * dt)
@@ -929,7 +940,7 @@ def fly(params: QuadParams, K, N, reference, t_final: float, *, L=None, x0=None,
     lo, hi = p.thrust_band if saturate else (-np.inf, np.inf)
 
     w = np.concatenate([x_init] if L is None else [x_init, xh_init])
-    est = slice(0, _N_STATES) if L is None else slice(_N_STATES, nz)
+    est = slice(nz - _N_STATES, None)                     # the estimate: the last six of w
     gain = np.zeros((_N_INPUTS, nz))
     gain[:, est] = K                                       # T_cmd = N r - gain w
     feed = r @ N.T                                         # N r at each sample
@@ -943,14 +954,14 @@ def fly(params: QuadParams, K, N, reference, t_final: float, *, L=None, x0=None,
             nxt[:-1, nz:] = feed[1:]
             ws = _clipped_loop(big, v0, nxt, lo, hi, 0, np.empty((steps + 1, v0.size)))[:, :nz]
         else:
-            ws = _clipped_pieces(big, v0, np.concatenate([np.zeros(nz), feed[0]]), lo, hi,
+            ws = _clipped_pieces(big, v0, np.concatenate([np.zeros(nz), N @ r_const]), lo, hi,
                                  steps)[:, :nz]
     else:                                                  # linear: one product per step
         Phi_cl, drive = Phi - Gam @ gain, feed @ Gam.T
         ws = np.empty((steps + 1, nz))
         ws[0] = w
-        done = 0 if callable(reference) else _affine_fill(Phi_cl, drive[0], ws, 0, steps)
-        for k in range(done, steps):
+        done = 0 if r_const is None else _affine_fill(Phi_cl, Gam @ (N @ r_const), ws, 0, steps)
+        for k in range(done, steps):                       # a reference function, or diverging
             ws[k + 1] = Phi_cl @ ws[k] + drive[k]
     if not np.all(np.isfinite(ws)):
         k = int(np.argmax(~np.all(np.isfinite(ws), axis=1)))
