@@ -483,8 +483,8 @@ def test_rise_time_scales_out_the_final_value_and_counts_the_feedthrough():
     # a fast lag (2 ms) to the same relative accuracy: the crossings are found to far less
     # than a millisecond (brentq's default xtol, 2e-12 s, would be 1e-9 of it)
     a = 1000.0
-    assert q.rise_time(control.ss([[-a]], [[a]], [[1.0]], 0)) == pytest.approx(math.log(9) / a,
-                                                                                rel=1e-12)
+    fast = q.rise_time(control.ss([[-a]], [[a]], [[1.0]], 0))
+    assert fast == pytest.approx(math.log(9) / a, rel=1e-12, abs=0)
 
 
 def test_rise_time_to_the_first_crossing_of_the_final_value():
@@ -499,6 +499,12 @@ def test_rise_time_to_the_first_crossing_of_the_final_value():
     first_order = control.ss([[-2.0]], [[2.0]], [[1.0]], 0)  # never reaches its final value
     with pytest.raises(ValueError, match="^the response does not reach 100% of its final value$"):
         q.rise_time(first_order, low=0.0, high=1.0)
+    # the search spans 20 time constants of the slowest pole: 1 - exp(-t) reaches
+    # 1 - exp(-19.5) at 19.5 s, and 1 - exp(-20.5) counts as never
+    lag = control.ss([[-1.0]], [[1.0]], [[1.0]], 0)
+    assert q.rise_time(lag, low=0.0, high=1 - math.exp(-19.5)) == pytest.approx(19.5, rel=1e-9)
+    with pytest.raises(ValueError, match="does not reach"):
+        q.rise_time(lag, low=0.0, high=1 - math.exp(-20.5))
 
 
 @pytest.mark.parametrize("kwargs, message", [
