@@ -277,6 +277,26 @@ def test_encode_png_round_trip(alpha):
         encode_png(pixels[:, :, :3])
 
 
+def test_encode_png_deflates_with_isal_at_each_level():
+    # a figure's pixels: the stream is zlib's format at every level, and level 3 is smaller
+    fig = Figure(figsize=(4, 2), dpi=80)
+    fig.subplots().plot(np.sin(np.linspace(0, 20, 500)))
+    img = FigureImage(fig)
+    img.render()
+    pixels = img.rgba()
+    sizes = []
+    for level in (0, 1, 2, 3):
+        png = encode_png(pixels, level=level)
+        back = np.asarray(PILImage.open(io.BytesIO(png)))
+        assert np.array_equal(back, pixels[:, :, :3]), level
+        sizes.append(len(png))
+    assert sizes[3] < sizes[0]
+    assert vw._deflate.__name__ == "isal.isal_zlib"   # the dependency is installed
+    for level in (-1, 4, 9):
+        with pytest.raises(ValueError, match="level must be 0, 1, 2 or 3"):
+            encode_png(pixels, level=level)
+
+
 def test_transparent_figure_keeps_alpha():
     fig = Figure(figsize=(1, 1), facecolor=(1, 1, 1, 0))
     fig.subplots().plot([0, 1], [0, 1], animated=True)

@@ -82,6 +82,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg, get_hinting_flag
 from matplotlib.figure import Figure, SubFigure
 from PIL import Image as PILImage
 
+try:  # ISA-L's deflate (isal): the zlib format, five times faster than zlib's (encode_png)
+    from isal import isal_zlib as _deflate
+except ImportError:  # pragma: no cover - an environment made before isal was a dependency
+    _deflate = zlib
+
 __all__ = ["slider", "int_slider", "panel", "Panel", "FigureImage", "TextCache", "TEXT_CACHE",
            "fast_text_supported", "encode_png", "show_png"]
 
@@ -664,10 +669,12 @@ def _png_chunk(kind: bytes, data: bytes) -> bytes:
 def encode_png(pixels: np.ndarray, alpha: bool = False, level: int = 1) -> bytes:
     """Encode an RGBA image (as Agg renders it) as a PNG, fast.
 
-    Every row is stored unfiltered and the data is deflated at zlib ``level``: for a
-    figure's flat colours that is as small as Pillow's adaptive filtering within a few kB,
-    at a fraction of its time (about 2 ms against 15 ms for a 720 x 256 image, most of it
-    zlib's; PNG's "up" filter or zlib's RLE strategy were measured no faster).
+    Every row is stored unfiltered and the data is deflated by ISA-L (the ``isal``
+    package) at ``level``: for a figure's flat colours that is as small as Pillow's adaptive
+    filtering within a few kB, at a fraction of its time (about 2 ms against 15 ms for a
+    720 x 256 image with zlib's deflate; PNG's "up" filter or zlib's RLE strategy were
+    measured no faster). ISA-L's level 1 deflates a 880 x 464 panel in 1.3 ms where zlib's
+    takes 6.6 ms (load average 13), to within 1 % of the size.
 
     Parameters
     ----------
@@ -677,8 +684,10 @@ def encode_png(pixels: np.ndarray, alpha: bool = False, level: int = 1) -> bytes
         Keep the alpha channel; by default the image is stored as RGB (a figure with an
         opaque background has nothing in it).
     level : int, optional
-        zlib compression level, 0-9.
+        Deflate level, 0-3 (ISA-L's levels: 0 fastest, 3 smallest).
     """
+    if level not in (0, 1, 2, 3):
+        raise ValueError(f"level must be 0, 1, 2 or 3 (ISA-L's deflate levels), got {level!r}")
     pixels = np.asarray(pixels)
     if pixels.ndim != 3 or pixels.shape[2] != 4 or pixels.dtype != np.uint8:
         raise ValueError(f"encode_png needs a (height, width, 4) uint8 array, got shape "
@@ -694,7 +703,7 @@ def encode_png(pixels: np.ndarray, alpha: bool = False, level: int = 1) -> bytes
         view[:, :, channel] = pixels[:, :, channel]
     header = struct.pack(">IIBBBBB", width, height, 8, 6 if alpha else 2, 0, 0, 0)
     return b"".join([b"\x89PNG\r\n\x1a\n", _png_chunk(b"IHDR", header),
-                     _png_chunk(b"IDAT", zlib.compress(rows.data, level)),
+                     _png_chunk(b"IDAT", _deflate.compress(rows.data, level)),
                      _png_chunk(b"IEND", b"")])
 
 
