@@ -87,8 +87,12 @@ def _copyable(function) -> bool:
         COPYABLE_DECORATORS
 
 
-def patch_mutmut() -> None:
-    """Let mutmut mutate ``@property`` and ``@functools.cache`` functions (see module doc)."""
+def patch_mutmut(collect_once: bool = True) -> None:
+    """Let mutmut mutate ``@property`` and ``@functools.cache`` functions (see module doc).
+
+    ``collect_once``: the mutants' tests run in the tests collected once
+    (:class:`CollectedTests`), not through a ``pytest.main`` per mutant.
+    """
     from importlib.metadata import version
 
     found = version("mutmut")
@@ -141,13 +145,13 @@ def patch_mutmut() -> None:
 
     fm.MutationVisitor._skip_node_and_children = skip_node_and_children
     fm.function_trampoline_arrangement = function_trampoline_arrangement
-    _patch_caches_and_passes()
+    _patch_caches_and_passes(collect_once)
 
 
 # ------------------------------------------------------------------- caches and passes
 #: Set by :func:`_patch_caches_and_passes`: whether this process collected the stats
 #: afresh (then the clean pass is redundant), and ``{function: cached functions above it}``.
-_RUN = {"stats_collected": False, "cached_above": {}}
+_RUN = {"stats_collected": False, "cached_above": {}, "collected": None}
 
 
 def cached_functions() -> set[str]:
@@ -219,8 +223,9 @@ def propagate_cached_calls(tests_by_function: dict, callers_by_function: dict,
     return dict(cached_above)
 
 
-def _patch_caches_and_passes() -> None:
-    """The cache-aware stats pass, no redundant clean pass, and the per-mutant cache reset."""
+def _patch_caches_and_passes(collect_once: bool) -> None:
+    """The cache-aware stats pass, no redundant clean pass, the per-mutant cache reset, and
+    (``collect_once``) the tests collected once for all the mutants' runs."""
     import mutmut.__main__ as mm
     from mutmut.runners.harness import PytestRunner
     from mutmut.state import state
@@ -255,10 +260,97 @@ def _patch_caches_and_passes() -> None:
         kwargs["plugins"] = [*kwargs.get("plugins", ()), CacheReset()]
         return execute_pytest(self, params, **kwargs)
 
+    startup = ForkRunner.startup
+
+    def startup_collecting_once(self):
+        # in the parent, after the stats pass and before the first mutant's fork
+        _RUN["collected"] = CollectedTests(self.test_runner)
+        startup(self)
+
+    run_tests = PytestRunner.run_tests
+
+    def run_tests_collected(self, *, mutant_name, tests):
+        collected = _RUN.get("collected")
+        if collected is None or not collected.has(tests):
+            return run_tests(self, mutant_name=mutant_name, tests=tests)
+        return collected.run(mutant_name, tests)
+
     mm.run_stats_collection = run_stats_collection_marked
     mm.collect_or_load_stats = collect_or_load_stats_propagated
     ForkRunner.run_clean_tests = run_clean_tests_unless_done
     PytestRunner.execute_pytest = execute_pytest_with_reset
+    if collect_once:
+        ForkRunner.startup = startup_collecting_once
+        PytestRunner.run_tests = run_tests_collected
+
+
+class CollectedTests:
+    """The selected tests, collected once in the parent; each mutant's fork runs its share.
+
+    mutmut runs a mutant's tests with ``pytest.main([...test ids])`` in the forked child:
+    pytest configures itself, loads its plugins and collects the test files again, about
+    0.6 s of CPU per mutant on this machine (the tests of a killed mutant often take 0.01 s),
+    so most of a run went to pytest's start-up. Here the parent configures pytest and
+    collects the same selection once (the same arguments, in ``mutants/``, with output
+    capture off: the child's output goes to /dev/null); a child then runs its tests through
+    pytest's own per-test protocol (``pytest_runtest_protocol``: fixtures, warnings filters,
+    the same reports), fastest first, and stops at the first failure: 0.014 s of CPU for a
+    one-test mutant. A test id the parent did not collect sends the mutant down mutmut's
+    own path.
+    """
+
+    def __init__(self, runner) -> None:
+        import contextlib
+        import io
+        import os
+
+        from _pytest.config import _prepareconfig
+        from _pytest.main import Session
+
+        self.failed = False
+        self.reset = CacheReset()
+        args = ["--rootdir=.", "--tb=no", "-q", "-x", "--capture=no", "-p", "no:randomly",
+                "-p", "no:random-order", *runner._pytest_add_cli_args_test_selection,
+                *runner._pytest_add_cli_args]
+        here = os.getcwd()
+        os.chdir(ROOT / "mutants")
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):
+                config = _prepareconfig(args, plugins=[self.reset, self])
+                config._do_configure()
+                session = Session.from_config(config)
+                config.hook.pytest_sessionstart(session=session)
+                session.perform_collect()
+        finally:
+            os.chdir(here)
+        self.session = session
+        self.items = {item.nodeid: item for item in session.items}
+
+    def has(self, tests) -> bool:
+        """Whether every test id was collected here."""
+        return all(test in self.items for test in tests)
+
+    def pytest_runtest_logreport(self, report) -> None:
+        if report.failed:
+            self.failed = True
+
+    def run(self, mutant: str, tests) -> int:
+        """Run ``tests`` (ids, in order) for ``mutant``: 1 at the first failure, else 0."""
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        os.chdir(ROOT / "mutants")
+        if "__mutmut_" in mutant:
+            self.reset._clear(mutant)
+        items = [self.items[test] for test in tests]
+        hook = self.session.config.hook
+        for item, nextitem in zip(items, [*items[1:], None], strict=True):
+            hook.pytest_runtest_protocol(item=item, nextitem=nextitem)
+            if self.failed:
+                return 1
+        return 0
 
 
 class CacheReset:
@@ -462,6 +554,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--module", action="append", default=[], metavar="NAME",
                         help="only this module's mutants (params, forces, ...; repeatable); "
                              "their results are kept and the run continues where it stopped")
+    parser.add_argument("--pytest-main", action="store_true",
+                        help="run each mutant's tests with mutmut's own pytest.main per mutant "
+                             "(slower; to compare with the tests collected once)")
     parser.add_argument("mutants", nargs="*",
                         help="only these mutants (names or globs), run again even if they "
                              "have a result")
@@ -472,7 +567,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--module {unknown[0]!r} is not mutated; choose from "
                      f"{', '.join(sorted(m.split('.')[-1] for m in known))}")
     if not args.report:
-        patch_mutmut()
+        patch_mutmut(collect_once=not args.pytest_main)
         if args.module:
             restrict_to_modules(args.module)
         from mutmut.__main__ import cli
