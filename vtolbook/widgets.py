@@ -18,7 +18,10 @@ The pattern every chapter uses (PROTOCOL convention 3)::
 How a move is redrawn (:class:`FigureImage`): the figure's static parts (axes, ticks,
 labels, every artist without ``animated=True``) are rendered once with Agg and kept as a
 background; on a move only the animated artists are drawn over it (blitting) and the pixels
-are encoded as a fast PNG, which replaces the value of an :class:`ipywidgets.Image` in place.
+are encoded as a fast PNG, which replaces the value of an :class:`ipywidgets.Image` in place,
+sent as a ``data:`` URL (``format="url"``): the browser then has the new pixels at once,
+where raw bytes would make the Image view register a blob URL and fetch it back through
+the browser process before the figure could change (see :func:`image_bytes`).
 That costs about 1 ms of drawing plus 2 ms of encoding, against 30-40 ms for a full
 redraw and ``savefig``. Anything that changes a static part (a limit, a tick, a title that
 is not animated, ``ax.cla()``) marks the figure stale, and the next move redraws the
@@ -82,8 +85,13 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg, get_hinting_flag
 from matplotlib.figure import Figure, SubFigure
 from PIL import Image as PILImage
 
+try:  # ISA-L's deflate (isal): the zlib format, five times faster than zlib's (encode_png)
+    from isal import isal_zlib as _deflate
+except ImportError:  # pragma: no cover - an environment made before isal was a dependency
+    _deflate = zlib
+
 __all__ = ["slider", "int_slider", "panel", "Panel", "FigureImage", "TextCache", "TEXT_CACHE",
-           "fast_text_supported", "encode_png", "show_png"]
+           "fast_text_supported", "encode_png", "show_png", "image_bytes"]
 
 #: Resolution of the panels' images (dots per inch); show_png's default as well.
 PANEL_DPI = 80
@@ -664,10 +672,12 @@ def _png_chunk(kind: bytes, data: bytes) -> bytes:
 def encode_png(pixels: np.ndarray, alpha: bool = False, level: int = 1) -> bytes:
     """Encode an RGBA image (as Agg renders it) as a PNG, fast.
 
-    Every row is stored unfiltered and the data is deflated at zlib ``level``: for a
-    figure's flat colours that is as small as Pillow's adaptive filtering within a few kB,
-    at a fraction of its time (about 2 ms against 15 ms for a 720 x 256 image, most of it
-    zlib's; PNG's "up" filter or zlib's RLE strategy were measured no faster).
+    Every row is stored unfiltered and the data is deflated by ISA-L (the ``isal``
+    package) at ``level``: for a figure's flat colours that is as small as Pillow's adaptive
+    filtering within a few kB, at a fraction of its time (about 2 ms against 15 ms for a
+    720 x 256 image with zlib's deflate; PNG's "up" filter or zlib's RLE strategy were
+    measured no faster). ISA-L's level 1 deflates a 880 x 464 panel in 1.3 ms where zlib's
+    takes 6.6 ms (load average 13), to within 1 % of the size.
 
     Parameters
     ----------
@@ -677,8 +687,10 @@ def encode_png(pixels: np.ndarray, alpha: bool = False, level: int = 1) -> bytes
         Keep the alpha channel; by default the image is stored as RGB (a figure with an
         opaque background has nothing in it).
     level : int, optional
-        zlib compression level, 0-9.
+        Deflate level, 0-3 (ISA-L's levels: 0 fastest, 3 smallest).
     """
+    if level not in (0, 1, 2, 3):
+        raise ValueError(f"level must be 0, 1, 2 or 3 (ISA-L's deflate levels), got {level!r}")
     pixels = np.asarray(pixels)
     if pixels.ndim != 3 or pixels.shape[2] != 4 or pixels.dtype != np.uint8:
         raise ValueError(f"encode_png needs a (height, width, 4) uint8 array, got shape "
@@ -694,7 +706,7 @@ def encode_png(pixels: np.ndarray, alpha: bool = False, level: int = 1) -> bytes
         view[:, :, channel] = pixels[:, :, channel]
     header = struct.pack(">IIBBBBB", width, height, 8, 6 if alpha else 2, 0, 0, 0)
     return b"".join([b"\x89PNG\r\n\x1a\n", _png_chunk(b"IHDR", header),
-                     _png_chunk(b"IDAT", zlib.compress(rows.data, level)),
+                     _png_chunk(b"IDAT", _deflate.compress(rows.data, level)),
                      _png_chunk(b"IEND", b"")])
 
 
@@ -737,6 +749,7 @@ class Panel(widgets.VBox):
         self._controls = controls
         self._dpi = dpi
         self._fmt = fmt
+        self._transport = "data"
         self._images: dict[int, FigureImage] = {}
         self._shown: list[Figure] = []
         self._busy = False
@@ -750,6 +763,17 @@ class Panel(widgets.VBox):
         self._update(first=True)
         for control in controls.values():
             control.observe(self._on_change, names="value")
+
+    def _send_image(self, encoded: bytes) -> None:
+        if self._transport == "data":
+            with self.image.hold_sync():
+                self.image.format = "url"
+                self.image.value = (f"data:image/{self._fmt};base64,".encode("ascii")
+                                    + base64.b64encode(encoded))
+        else:
+            with self.image.hold_sync():
+                self.image.format = self._fmt
+                self.image.value = encoded
 
     # What show_png calls when it runs inside this panel's draw.
     def _show(self, fig: Figure) -> None:
@@ -802,9 +826,10 @@ class Panel(widgets.VBox):
             figures.insert(0, result)
         if figures and error is None:
             renderer = self._image_of(figures[0])
-            self.image.value = renderer.render()
+            encoded = renderer.render()
+            self._send_image(encoded)
             if first:
-                self._first_png = self.image.value
+                self._first_png = encoded
             if self.image.layout.display == "none":  # the first figure shown
                 self.image.layout = widgets.Layout(width=f"{renderer.size[0]}px")
         outputs = self._outputs(captured, extra=figures[1:] if error is None else [],
@@ -876,6 +901,26 @@ def panel(draw: Callable[..., object], **controls: widgets.ValueWidget) -> Panel
             raise TypeError(f"panel(): control {name!r} is a {type(control).__name__}, "
                             "not a value widget (use slider() or int_slider())")
     return Panel(draw, controls)
+
+
+def image_bytes(image: widgets.Image) -> bytes:
+    """Return the encoded image (PNG or JPEG bytes) an ``ipywidgets.Image`` shows.
+
+    A panel sends its figure as a ``data:`` URL (``format="url"``, see :class:`Panel`);
+    other images hold the encoded bytes themselves.
+
+    Raises
+    ------
+    ValueError
+        If the image shows a URL that is not a base64 ``data:`` URL (nothing to decode).
+    """
+    value = bytes(image.value)
+    if image.format != "url":
+        return value
+    head, sep, data = value.partition(b",")
+    if not (head.startswith(b"data:image/") and head.endswith(b";base64") and sep):
+        raise ValueError(f"image shows the URL {value[:60]!r}..., not a base64 data: URL")
+    return base64.b64decode(data)
 
 
 def show_png(fig: Figure, dpi: float = PANEL_DPI) -> None:
