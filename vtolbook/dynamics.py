@@ -979,7 +979,7 @@ class _FleetRK4:
         """Fill ``K`` with the derivative at stage state ``X`` (rows 2..5 read)."""
         SC, Q, P, R, N, t1 = self.SC, self.Q, self.P, self.R, self.N, self.t1
         mul, sub = np.multiply, np.subtract
-        K[0:3] = X[3:6]
+        K[0:3] = X[3:]
         np.sin(X[2], out=SC[0])
         np.cos(X[2], out=SC[1])
         # Q_z = -F s - mu zdot + dz, Q_h = F c + dh
@@ -1018,15 +1018,15 @@ class _FleetRK4:
         if disturbed:
             self.dq[0, 0], self.dq[1, 0] = dz, dh
         mul, add = np.multiply, np.add
-        S_v, T_v = S[2:6], T[2:6]
+        S_v, T_v = S[2:], T[2:]
         self._acc(S, K1, Qth, disturbed)
-        mul(K1[2:6], self.half, out=T_v)
+        mul(K1[2:], self.half, out=T_v)
         add(S_v, T_v, out=T_v)
         self._acc(T, K2, Qth, disturbed)
-        mul(K2[2:6], self.half, out=T_v)
+        mul(K2[2:], self.half, out=T_v)
         add(S_v, T_v, out=T_v)
         self._acc(T, K3, Qth, disturbed)
-        mul(K3[2:6], self.dt, out=T_v)
+        mul(K3[2:], self.dt, out=T_v)
         add(S_v, T_v, out=T_v)
         self._acc(T, K4, Qth, disturbed)
         # S + dt/6 (K1 + 2 (K2 + K3) + K4)
