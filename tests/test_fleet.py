@@ -91,7 +91,8 @@ def test_fleet_x0_broadcast_and_per_vehicle():
     ctl = CONTROLLERS["slc"]()
     runs = simulate_fleet(VEHICLES[:2], ctl, 0.5, x0=[0, 1, 0, 0, 0, 0])
     assert all(r.x[0, 1] == 1.0 for r in runs)
-    with pytest.raises(ValueError, match=r"one row of 6 per vehicle, shape \(2, 6\)"):
+    with pytest.raises(ValueError, match=r"one row of 6 per vehicle, shape \(2, 6\); got "
+                                         r"shape \(3, 6\)$"):
         simulate_fleet(VEHICLES[:2], ctl, 0.5, x0=np.zeros((3, 6)))
 
 
@@ -109,10 +110,12 @@ def test_fleet_divergence_names_the_vehicle():
 
 def test_fleet_bad_input_and_dt():
     ctl = CONTROLLERS["slc"]()
-    with pytest.raises(ValueError, match="non-empty sequence of VTOLParams"):
+    with pytest.raises(ValueError, match="^vehicles must be a non-empty sequence of VTOLParams$"):
         simulate_fleet([], ctl, 1.0)
     with pytest.raises(ValueError, match="non-empty sequence of VTOLParams"):
         simulate_fleet(["seed"], ctl, 1.0)
+    with pytest.raises(ValueError, match="standard deviations must be >= 0"):
+        simulate_fleet([P], ctl, 1.0, noise=(0.01, -0.01, 0.01))
     with pytest.raises(ValueError, match="dt = 0.01 s, but simulate runs with dt = 0.02 s"):
         simulate_fleet([P], ctl, 1.0, dt=0.02)
     with pytest.raises(ValueError, match="needs the full state"):
