@@ -201,3 +201,15 @@ def test_a_twin_names_the_vehicle_whose_command_diverged(column, vehicle):
                        r"zdot, hdot, thetadot\) of each vehicle; use ObserverFeedback with "
                        r"noise$"):
         twin(0.25, Y[:, :3])
+
+
+def test_fleet_noise_is_drawn_from_seed_0_by_default():
+    ctl = CONTROLLERS["slc"]()
+    noise = (0.01, 0.02, 0.001)
+    default = simulate_fleet(VEHICLES[:2], ctl, 0.1, noise=noise)
+    for rng in (0, np.random.default_rng(0)):
+        for run, same in zip(default, simulate_fleet(VEHICLES[:2], ctl, 0.1, noise=noise, rng=rng),
+                             strict=True):
+            np.testing.assert_array_equal(run.y, same.y)
+    other = simulate_fleet(VEHICLES[:2], ctl, 0.1, noise=noise, rng=1)
+    assert not np.array_equal(default[0].y, other[0].y)

@@ -810,8 +810,7 @@ def simulate_fleet(
     sigma = _check_triple("noise", noise, nonnegative=True) if noise is not None else None
     gens = None
     if sigma is not None:
-        base = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(
-            0 if rng is None else rng)
+        base = np.random.default_rng(0 if rng is None else rng)  # a Generator is kept as is
         gens = base.spawn(n_v)
     batch = getattr(control, "batch", None)
     fast = getattr(control, "_flight", None) is not None
