@@ -499,3 +499,54 @@ def test_word_by_word_layout_equals_the_whole_layout(props):
         assert ours == whole, s
         composed += any(type(it).__name__ == "_Glyph" for it in cache._shape(renderer, s, prop)[2])
     assert composed > 200                  # most strings were put together from their words
+
+
+@needs_fast_text
+@pytest.mark.parametrize("props", [dict(size=12), dict(size=9, weight="bold"),
+                                   dict(size=14.4, style="italic"),
+                                   dict(size=10, family="monospace")])
+def test_numbers_laid_out_from_their_characters_equal_the_whole_layout(props):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg, get_hinting_flag
+    from matplotlib.font_manager import FontProperties
+
+    renderer = FigureCanvasAgg(Figure(dpi=80)).get_renderer()
+    cache = TextCache()
+    prop = FontProperties(**props)
+    rng = np.random.default_rng(5)
+    values = np.r_[rng.normal(0, 3, 60), 10.0 ** rng.uniform(-5, 5, 60), -0.0, 100.0]
+    strings = [f"{v:{fmt}}" for v in values for fmt in (".3g", "+.2f", ",.1f", ".1e", ".0%")]
+    strings += ["1.2\u22123", "\u22120.5", "e1", "%1"]
+    strings += [f"error {s} cm, {s}" for s in strings[::7]]  # numbers among words
+    numbers = 0
+    for s in strings:
+        font = renderer._prepare_font(prop)
+        whole = [(it.glyph_index, it.x, it.y) for it in font._layout(s, get_hinting_flag())]
+        cache._shaped.clear()
+        ours = [(it.glyph_index, it.x, it.y) for it in cache._shape(renderer, s, prop)[2]]
+        assert ours == whole, s
+        numbers += cache._number(renderer, font, prop.get_size_in_points(), s, prop) is not None
+    assert numbers > 400                   # most numbers were put together from characters
+    # only numbers, and only of two characters or more
+    font, size = renderer._prepare_font(prop), prop.get_size_in_points()
+    assert cache._number(renderer, font, size, "1", prop) is None
+    assert cache._number(renderer, font, size, "1a", prop) is None
+    assert cache._number(renderer, font, size, "1 2", prop) is None
+    assert [it.glyph_index for it in cache._number(renderer, font, size, "12", prop)] == [
+        it.glyph_index for it in font._layout("12", get_hinting_flag())]
+
+
+@needs_fast_text
+def test_a_kerning_pair_or_a_ligature_is_not_put_together():
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.font_manager import FontProperties
+
+    renderer = FigureCanvasAgg(Figure(dpi=80)).get_renderer()
+    cache = TextCache()
+    prop = FontProperties(size=12)
+    font, size = renderer._prepare_font(prop), 12.0
+    assert cache._pair_safe(renderer, font, size, "1", "2", prop)
+    assert not cache._pair_safe(renderer, font, size, "A", "V", prop)   # kerned
+    assert not cache._pair_safe(renderer, font, size, "T", "o", prop)   # kerned
+    assert not cache._pair_safe(renderer, font, size, "f", "i", prop)   # a ligature
+    assert cache._space_safe(renderer, font, size, "", prop)
+    assert cache._space_safe(renderer, font, size, "1", prop)

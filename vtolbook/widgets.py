@@ -208,6 +208,10 @@ def _hinting_flag():
     return flag
 
 
+#: The characters of the numbers a readout prints; TextCache lays out a word made of them
+#: from its characters (TextCache._number).
+_NUMERIC = frozenset("0123456789.,+-\u2212e%")
+
 #: A glyph of a layout put together by TextCache (the fields of ft2font.LayoutItem it uses).
 _Glyph = namedtuple("_Glyph", "ft_object glyph_index x y")
 
@@ -367,6 +371,8 @@ class TextCache:
             items = None
             if compose and " " in s.strip(" ") and _plain_script(s):
                 items = self._compose(renderer, font, size, s, prop)
+            elif compose:
+                items = self._number(renderer, font, size, s, prop)
             if items is None:
                 font = renderer._prepare_font(prop)  # the words' layouts cleared it
                 items = tuple(font._layout(s, flags=_hinting_flag()))
@@ -385,31 +391,52 @@ class TextCache:
                                  (glyph.bbox[1], glyph.bbox[3], glyph.horiAdvance))
         return extent
 
+    def _pair_safe(self, renderer, font, size, a, b, prop):
+        # Whether the characters a and b side by side are laid out as each alone: one glyph
+        # each (none missing, no vertical offset), no kerning or substitution between them.
+        key = (a, b, type(prop), tuple(prop.__dict__.items()), renderer.dpi, _hinting_flag())
+        safe = self._safe.get(key)
+        if safe is None:
+            first = self._shape(renderer, a, prop, compose=False)[2]
+            second = self._shape(renderer, b, prop, compose=False)[2]
+            safe = len(first) == 1 and len(second) == 1 and all(
+                it.glyph_index != 0 and it.y == 0 for it in first + second)
+            if safe:
+                pair = self._shape(renderer, a + b, prop, compose=False)[2]
+                end = first[0].x + self._advance(renderer, font, size, first[0])[2] / 64
+                safe = ([(it.ft_object, it.glyph_index, it.x, it.y) for it in pair]
+                        == [(first[0].ft_object, first[0].glyph_index, first[0].x, 0),
+                            (second[0].ft_object, second[0].glyph_index, end + second[0].x, 0)])
+            self._safe[key] = safe
+        return safe
+
     def _space_safe(self, renderer, font, size, c, prop):
-        # Whether a space next to the character c is laid out as if each stood alone: the
-        # same glyphs, no kerning between them, on either side.
+        # Whether a space next to the character c is laid out as if each stood alone (one
+        # look-up per word of a string: the two pairs' answer is kept under c alone).
         if not c:
             return True
         key = (c, type(prop), tuple(prop.__dict__.items()), renderer.dpi, _hinting_flag())
         safe = self._safe.get(key)
         if safe is None:
-            alone = self._shape(renderer, c, prop, compose=False)[2]
-            space = self._shape(renderer, " ", prop, compose=False)[2]
-            before = self._shape(renderer, c + " ", prop, compose=False)[2]
-            after = self._shape(renderer, " " + c, prop, compose=False)[2]
-            safe = bool(alone) and len(space) == 1 and all(
-                it.glyph_index != 0 and it.y == 0 for it in alone + space)
-            if safe:
-                end = alone[-1].x + self._advance(renderer, font, size, alone[-1])[2] / 64
-                shift = self._advance(renderer, font, size, space[0])[2] / 64
-                safe = ([(it.glyph_index, it.x) for it in before]
-                        == [(it.glyph_index, it.x) for it in alone]
-                        + [(space[0].glyph_index, end)]
-                        and [(it.glyph_index, it.x) for it in after]
-                        == [(space[0].glyph_index, 0.0)]
-                        + [(it.glyph_index, it.x + shift) for it in alone])
-            self._safe[key] = safe
+            safe = self._safe[key] = (self._pair_safe(renderer, font, size, c, " ", prop)
+                                      and self._pair_safe(renderer, font, size, " ", c, prop))
         return safe
+
+    def _number(self, renderer, font, size, word, prop):
+        # A number's layout put together from its characters' (cached) layouts, exact where
+        # no two neighbours kern or change beside each other (_pair_safe, once per pair): a
+        # slider's readout prints a new number on every move, and raqm lays a word out in
+        # about 40 us a character. None for any other word, or a pair that is not safe.
+        if len(word) < 2 or not _NUMERIC.issuperset(word) or not all(
+                self._pair_safe(renderer, font, size, a, b, prop)
+                for a, b in zip(word[:-1], word[1:], strict=True)):
+            return None
+        items, pen = [], 0.0
+        for c in word:
+            (it,) = self._shape(renderer, c, prop, compose=False)[2]
+            items.append(_Glyph(it.ft_object, it.glyph_index, pen + it.x, 0.0))
+            pen = items[-1].x + self._advance(renderer, font, size, it)[2] / 64
+        return tuple(items)
 
     def _compose(self, renderer, font, size, s, prop):
         # Lay a string out word by word: each word's raqm layout (cached: on a slider move
@@ -430,7 +457,8 @@ class TextCache:
                 items.append(_Glyph(space[0].ft_object, space[0].glyph_index, pen, 0.0))
                 pen += space_advance
             if word:
-                laid = self._shape(renderer, word, prop, compose=False)[2]
+                laid = (self._number(renderer, font, size, word, prop)
+                        or self._shape(renderer, word, prop, compose=False)[2])
                 if not laid or any(it.glyph_index == 0 or it.y != 0 for it in laid):
                     return None
                 items.extend(_Glyph(it.ft_object, it.glyph_index, pen + it.x, 0.0)
