@@ -241,13 +241,15 @@ class TextCache:
       pixel (1/64) give the FreeType bitmap, so a new string renders only glyphs not seen at
       that sub-pixel offset before;
     * **shapes**: a plain string's raqm layout, shared by its metrics and its drawing, and
-      put together from its words' layouts where that is exact (:meth:`_compose`), so that
-      a title whose number changed lays out the number alone.
+      put together from its words' layouts where that is exact (:meth:`_compose`), and a
+      number from its characters' (:meth:`_number`), so that a title whose number changed
+      lays nothing out anew.
 
     The pixels are those of the stock path: FreeType renders a glyph translated by a whole
     number of pixels as the same bitmap shifted, and glyphs are pasted into one image only
     where their inked pixels do not overlap, and a layout made of words equals the whole
-    string's where no character beside a space kerns with it (see ``tests/test_widgets.py``,
+    string's where no character beside a space kerns with it, a number's where no two of its
+    neighbouring characters kern or change together (see ``tests/test_widgets.py``,
     which compares pixels, metrics and layouts with the stock ones). TeX text
     (``usetex``) and text with font features or a language set take the stock path.
 
