@@ -402,7 +402,9 @@ def test_prefilter_and_closed_loop_errors(sys):
 
 
 def test_model_and_closed_loop_name_their_signals(sys):
-    assert sys.name == "quadcopter"
+    # q.model() here, not the module's fixture: mutmut gives a test the functions it calls
+    # itself, and only the first test that uses a fixture builds it
+    assert q.model().name == "quadcopter"
     K = q.state_feedback(sys, REPORT_POLES)
     cl = q.closed_loop(sys, K, q.prefilter(sys, K))
     assert cl.name == "closed loop"

@@ -132,6 +132,16 @@ def test_the_chapters_flight_has_a_few_pieces_and_saturates_in_several(pieces):
         assert end == k + H or np.any(pattern[end] != pattern[k])
 
 
+def test_the_linear_flight_is_one_stretch(pieces):
+    """Without the limit (and with a constant reference) the loop is one affine recursion:
+    one doubling fills every sample."""
+    p = q.QuadParams.report()
+    K = q.state_feedback(q.model(p), POLES)
+    flight = q.fly(p, K, q.prefilter(q.model(p), K), [1.0, 0.0, 1.0], 1.0, dt=0.01,
+                   saturate=False)
+    assert [(k, H) for k, H, _ in pieces] == [(0, flight.t.size - 1)]
+
+
 def test_a_command_at_the_end_of_the_band_is_not_clipped(pieces):
     """Commands held exactly at ``T_min`` and ``T_max`` need no clipping: the flight is one
     stretch, evaluated in pieces of doubling length, and equals the loop."""
