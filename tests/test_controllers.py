@@ -139,6 +139,24 @@ def test_the_fleet_twin_of_a_pid_is_n_pids(make):
     np.testing.assert_allclose(twin.integrator, [pid._I for pid in pids], rtol=0, atol=1e-12)
 
 
+def test_the_twin_of_a_loop_closure_integrates_what_it_logs_not_the_pitch_error():
+    """Each PID integrates its error even with ``ki = 0``; the twin's altitude and position
+    PIDs do too (the log shows ``x_I_h``, ``x_I_z``), its pitch PID (a PD whose integral
+    nothing reads) keeps 0."""
+    p = VTOLParams.controlbook()
+    slc = SuccessiveLoopClosure(p, design.successive_loop_closure(p), (1.0, 2.0))
+    twin = slc.batch(2)
+    Y = np.array([[0.0, 0.0, 0.1], [0.5, 0.5, -0.1]])
+    for k in range(3):
+        slc(k * DT, Y[0])
+        twin(k * DT, Y)
+    assert slc.pitch.integrator != 0.0
+    np.testing.assert_array_equal(twin.pitch.integrator, [0.0, 0.0])
+    for name in ("altitude", "position"):
+        assert getattr(slc, name).integrator != 0.0
+        assert getattr(twin, name).integrator[0] == getattr(slc, name).integrator
+
+
 def windup_run(anti_windup, steps=300, applied=None):
     """Constant error 1 into a PI saturated at 1; then the error reverses."""
     pid = PID(0.5, 2.0, 0.0, dt=DT, limit=None if applied else 1.0, anti_windup=anti_windup)
@@ -279,7 +297,7 @@ def test_slc_mass_error_gives_the_predicted_steady_state_error():
     p = VTOLParams.controlbook()
     heavy = p.replace(mc=1.1 * p.mc)
     g = design.successive_loop_closure(p, tr_h=3.0)
-    res = simulate(heavy, SuccessiveLoopClosure(p, g, (0.0, 1.0)), 40.0)
+    res = simulate(heavy, SuccessiveLoopClosure(p, g, (0.0, 1.0)), 20.0)  # within 1e-5 m
     expected = 1.0 - (heavy.weight - p.weight) / g.kp_h
     assert res.state("h")[-1] == pytest.approx(expected, abs=1e-3)
     # an integrator removes it
@@ -309,7 +327,7 @@ def test_slc_without_integrators_leaves_the_predicted_z_error_on_an_asymmetric_v
     p = VTOLParams.controlbook()
     other = p.replace(ml=0.9 * p.ml, mr=1.1 * p.mr)
     g = design.successive_loop_closure(p, tr_theta=0.5, separation=5.0)
-    res = simulate(other, SuccessiveLoopClosure(p, g, (1.0, 1.0)), 60.0)
+    res = simulate(other, SuccessiveLoopClosure(p, g, (1.0, 1.0)), 20.0)  # within 2e-4
     tau_err = other.hover_torque - p.hover_torque
     theta_r = tau_err / g.kp_theta
     assert res.log["theta_r"][-1] == pytest.approx(theta_r, rel=0.02)
@@ -323,7 +341,7 @@ def test_slc_designed_on_one_vehicle_flies_perturbed_ones(seed):
     other = p.perturbed(0.2, rng=seed)
     ki_h, ki_z = stable_integral_gains(p, g)
     ctl = SuccessiveLoopClosure(p, g, (1.0, 1.0), ki_h=ki_h, ki_z=ki_z)
-    res = simulate(other, ctl, 60.0)
+    res = simulate(other, ctl, 30.0)  # within 3e-4 m
     np.testing.assert_allclose(res.x[-1, :2], [1.0, 1.0], atol=0.01)
 
 
@@ -332,7 +350,7 @@ def test_slc_flies_an_asymmetric_vehicle_with_integrators():
     g = design.successive_loop_closure(design_vehicle, tr_h=2.0, tr_theta=0.5, separation=5.0)
     ki_h, ki_z = stable_integral_gains(design_vehicle, g)
     ctl = SuccessiveLoopClosure(design_vehicle, g, (0.5, 1.0), ki_h=ki_h, ki_z=ki_z)
-    res = simulate(ASYMMETRIC, ctl, 60.0)
+    res = simulate(ASYMMETRIC, ctl, 30.0)  # within 1e-4 m
     np.testing.assert_allclose(res.x[-1, :2], [0.5, 1.0], atol=0.01)
 
 

@@ -35,7 +35,8 @@ def _batch_path(monkeypatch):
     monkeypatch.setattr(dynamics, "FLEET_BATCH_MIN", 1)
 
 
-REF = signals.stack(signals.square(1.0, period=12.0, offset=1.0), signals.step(1.0, start=1.0))
+#: z_r = 2 m, then 0 from t = 3 s; h_r = 1 m from t = 1 s
+REF = signals.stack(signals.square(1.0, period=6.0, offset=1.0), signals.step(1.0, start=1.0))
 VEHICLES = [P.perturbed(0.2, rng=k) for k in range(6)] + [
     VTOLParams(mc=1.1, Jc=0.005, mr=0.3, ml=0.2, d=0.32, mu=0.12, f_max=10.0)]
 CONTROLLERS = {
@@ -54,14 +55,15 @@ CONTROLLERS = {
 def test_fleet_equals_one_simulate_per_vehicle(name):
     ctl = CONTROLLERS[name]()
     noise = None if name == "state" else (0.002, 0.002, 0.001)
-    kwargs = dict(noise=noise, rng=7, disturbance=lambda t: (0.1, 0.2 * (t > 3), 0.001),
+    kwargs = dict(noise=noise, rng=7, disturbance=lambda t: (0.1, 0.2 * (t > 2), 0.001),
                   reference=REF)
-    fleet = simulate_fleet(VEHICLES, ctl, 8.0, **kwargs)
+    # 4 s: the h step at 1 s, the gust from 2 s, the z step back at 3 s
+    fleet = simulate_fleet(VEHICLES, ctl, 4.0, **kwargs)
     gens = np.random.default_rng(7).spawn(len(VEHICLES))
     assert len(fleet) == len(VEHICLES)
     for k, (run, v) in enumerate(zip(fleet, VEHICLES, strict=True)):
         kw = dict(kwargs, rng=gens[k])
-        alone = simulate(v, ctl, 8.0, **kw)
+        alone = simulate(v, ctl, 4.0, **kw)
         assert run.params is v
         np.testing.assert_allclose(run.x, alone.x, rtol=0, atol=1e-10)
         np.testing.assert_allclose(run.u, alone.u, rtol=0, atol=1e-10)
@@ -100,11 +102,14 @@ def test_fleet_divergence_names_the_vehicle():
         pass
 
     g = design.successive_loop_closure(P)
-    bad = design.SLCGains(**{**g.__dict__, "kp_theta": -g.kp_theta})
+    # twenty times the pitch gain with the wrong sign: without saturation the pitch loop
+    # runs away in 2 s (with the gain's own size, in 13 s)
+    bad = design.SLCGains(**{**g.__dict__, "kp_theta": -20.0 * g.kp_theta})
     ctl = Runaway(P, bad, (0.0, 0.0))
-    far = P.replace(f_max=1e7)  # no saturation: the wrong-sign pitch loop runs away
-    with pytest.raises(SimulationDiverged, match=r"vehicle 1 diverged between t = "):
-        simulate_fleet([P, far], ctl, 100.0, x0=[0, 0, 0.01, 0, 0, 0])
+    far = P.replace(f_max=1e7)  # no saturation
+    with pytest.raises(SimulationDiverged, match=r"vehicle 1 diverged between t = ") as info:
+        simulate_fleet([P, far], ctl, 10.0, x0=[0, 0, 0.01, 0, 0, 0])
+    assert 0 < info.value.t < 10.0
 
 
 def test_fleet_bad_input_and_dt():
@@ -137,7 +142,8 @@ def test_fleet_clips_each_rotor():
 
 # the batch arithmetic's corners: saturated climbs (anti-windup of each kind), the dirty
 # derivative of the error, zero gains (integrators logged but not used), a constant
-# disturbance; 8 vehicles, so that a small-fleet shortcut would not hide the batch path
+# disturbance; 8 vehicles, which saturate at different times, for 6 s: each saturating
+# controller saturates some vehicle by t = 4.3 s (and clamping ends by 4.5 s)
 SATURATING = {
     "slc_pd": lambda: SuccessiveLoopClosure(P, design.successive_loop_closure(P), (2.0, 10.0),
                                             theta_max=0.2),
@@ -157,11 +163,11 @@ SATURATING = {
 def test_fleet_equals_simulate_when_saturated(name):
     vehicles = VEHICLES + [P.perturbed(0.3, rng=11)]
     ctl = SATURATING[name]()
-    fleet = simulate_fleet(vehicles, ctl, 10.0, disturbance=(0.3, -0.2, 0.01))
+    fleet = simulate_fleet(vehicles, ctl, 6.0, disturbance=(0.3, -0.2, 0.01))
     if name != "state_ki_zero":  # with ki_lon = 0 the climb never reaches the altitude loop
         assert any(run.saturated.any() for run in fleet)
     for run, v in zip(fleet, vehicles, strict=True):
-        alone = simulate(v, ctl, 10.0, disturbance=(0.3, -0.2, 0.01))
+        alone = simulate(v, ctl, 6.0, disturbance=(0.3, -0.2, 0.01))
         np.testing.assert_allclose(run.x, alone.x, rtol=0, atol=1e-9)
         np.testing.assert_allclose(run.u_cmd, alone.u_cmd, rtol=0, atol=1e-9)
         np.testing.assert_allclose(run.u, alone.u, rtol=0, atol=1e-9)

@@ -5,6 +5,8 @@ model, scipy's zero-order-hold discretization of the observer, eigenvalues of th
 combined plant-and-observer matrix, and steady states worked out by hand.
 """
 
+import ast
+
 import control
 import numpy as np
 import pytest
@@ -92,11 +94,12 @@ def test_state_feedback_refuses_three_outputs(d):
 def test_state_feedback_mass_error_and_integral_action(d):
     """Heavier vehicle: without k_I, h settles short by (W' - W) / k_1; with it, on target."""
     heavy = d.p.replace(mc=1.15 * d.p.mc)
-    res = simulate(heavy, StateFeedback(d.p, d.K_lon, d.K_lat, (0.0, 1.0)), 30.0)
+    # 15 s and 25 s: within 1e-5 m of the steady states (the integrator's pole is -0.5 1/s)
+    res = simulate(heavy, StateFeedback(d.p, d.K_lon, d.K_lat, (0.0, 1.0)), 15.0)
     expected = 1.0 - (heavy.weight - d.p.weight) / d.K_lon[0, 0]
     assert res.state("h")[-1] == pytest.approx(expected, abs=1e-4)
     ctl = StateFeedback(d.p, d.KI_lon, d.KI_lat, (0.0, 1.0), ki_lon=d.ki_lon, ki_lat=d.ki_lat)
-    res = simulate(heavy, ctl, 40.0)
+    res = simulate(heavy, ctl, 25.0)
     assert res.state("h")[-1] == pytest.approx(1.0, abs=1e-3)
     assert res.log["x_I"].shape == (len(res.t), 2)
     # at rest on h_r = 1 the integrator supplies what K x asks back plus the missing weight
@@ -112,7 +115,7 @@ def test_state_feedback_integral_anti_windup(d):
     heavy = d.p.replace(mc=d.p.mc + 0.9 * (2 * d.p.f_max - d.p.weight) / d.p.g)
     runs = {aw: simulate(heavy, StateFeedback(d.p, d.KI_lon, d.KI_lat, (0.0, 2.0),
                                               ki_lon=d.ki_lon, ki_lat=d.ki_lat, anti_windup=aw),
-                         60.0)
+                         40.0)  # settled within 1e-4 m by then
             for aw in (True, False)}
     assert runs[True].saturated.any() and runs[False].saturated.any()
     assert np.max(runs[True].state("h")) < 2.05  # barely overshoots
@@ -191,7 +194,7 @@ def test_observer_with_integrators_flies_perturbed_vehicles(seed):
     other = d.p.perturbed(0.2, rng=seed)
     ctl = ObserverFeedback(d.p, d.KI_lon, d.KI_lat, d.L_lon, d.L_lat, (1.0, 1.0),
                            ki_lon=d.ki_lon, ki_lat=d.ki_lat)
-    res = simulate(other, ctl, 40.0, noise=(0.001, 0.001, 0.0005))
+    res = simulate(other, ctl, 20.0, noise=(0.001, 0.001, 0.0005))  # within 0.008 m by 15 s
     assert np.all(np.abs(res.x[-100:, :2] - 1.0) < 0.02)
 
 
@@ -199,11 +202,12 @@ def test_observer_with_integrators_flies_perturbed_vehicles(seed):
 def test_input_disturbances_are_estimated_and_cancelled(d):
     L_lon, L_lat = d.disturbance_observer()
     dist = (0.0, 0.4, 0.01)  # a gust on h (N) and a torque (N m): both enter at the inputs
+    # 20 s: the state within 1e-5 of its steady state
     plain = simulate(d.p, ObserverFeedback(d.p, d.K_lon, d.K_lat, d.L_lon, d.L_lat, (1.0, 2.0)),
-                     40.0, disturbance=dist)
+                     20.0, disturbance=dist)
     ctl = DisturbanceObserverFeedback(d.p, d.K_lon, d.K_lat, L_lon, L_lat, (1.0, 2.0))
     assert ctl.disturbance_gains == pytest.approx((-1.0, -1.0))
-    res = simulate(d.p, ctl, 40.0, disturbance=dist)
+    res = simulate(d.p, ctl, 20.0, disturbance=dist)
     np.testing.assert_allclose(res.log["dhat"][-1], [0.4, 0.01], rtol=1e-3)
     # the properties read the controller's current estimates: the last logged ones
     np.testing.assert_array_equal(ctl.dhat, res.log["dhat"][-1])
@@ -284,6 +288,19 @@ def test_a_command_beyond_any_rotor_is_a_divergence_with_its_time_and_state(d):
         ctl(0.25, y)
     assert error.value.t == 0.25
     np.testing.assert_array_equal(error.value.x, y)
+    # the message names the design's poles to three decimals
+    named = ast.literal_eval(str(error.value).split("whose poles are ", 1)[1])
+    poles = ctl.poles()
+    assert named.keys() == poles.keys()
+    for key, values in poles.items():
+        for part in (np.real, np.imag):
+            np.testing.assert_allclose(part(named[key]), part(values), rtol=0, atol=5e-4 + 1e-12)
+        np.testing.assert_array_equal(np.round(named[key], 3), named[key])  # no 4th decimal
+    assert any(np.any(np.round(v, 4) != np.round(v, 3)) for v in poles.values())  # it has one
+    # a state given as integers is reported as floats
+    with pytest.raises(SimulationDiverged) as error:
+        ctl(0.25, (0, 10**12, 0, 0, 0, 0))
+    assert error.value.x.dtype == float
 
 
 def test_observer_takes_any_sequence_a_column_xhat0_and_names_a_divergence(d):
@@ -313,12 +330,13 @@ def test_wind_on_z_needs_the_wind_model(d):
     L_lon, L_in = d.disturbance_observer()
     E = np.array([[0.0], [0.0], [1.0 / d.p.total_mass], [0.0]])
     _, L_wind = d.disturbance_observer(E_lat=E)
-    plain = simulate(d.p, ObserverFeedback(d.p, d.K_lon, d.K_lat, d.L_lon, d.L_lat, ref), 50.0,
+    # 20 s: the slowest pole (0.64 1/s) has brought z within 4e-6 m of its steady state
+    plain = simulate(d.p, ObserverFeedback(d.p, d.K_lon, d.K_lat, d.L_lon, d.L_lat, ref), 20.0,
                      disturbance=(F_z, 0, 0))
     at_input = simulate(d.p, DisturbanceObserverFeedback(d.p, d.K_lon, d.K_lat, L_lon, L_in,
-                                                         ref), 50.0, disturbance=(F_z, 0, 0))
+                                                         ref), 20.0, disturbance=(F_z, 0, 0))
     ctl = DisturbanceObserverFeedback(d.p, d.K_lon, d.K_lat, L_lon, L_wind, ref, E_lat="wind")
-    wind = simulate(d.p, ctl, 50.0, disturbance=(F_z, 0, 0))
+    wind = simulate(d.p, ctl, 20.0, disturbance=(F_z, 0, 0))
     e_plain = plain.state("z")[-1] - 1.0
     assert abs(e_plain) > 0.05
     assert abs(at_input.state("z")[-1] - 1.0) > 0.5 * abs(e_plain)  # not removed
@@ -343,15 +361,18 @@ def test_string_and_array_E_agree(d):
 # ------------------------------------------------------------------- bad designs and input
 def test_unstable_design_raises_with_the_time():
     d = Design(VTOLParams.controlbook())
-    K_bad = -d.K_lat  # every sign wrong: the pitch loop runs away
+    K_bad = -d.K_lat  # every sign wrong: the pitch loop runs away (a pole at +19 1/s)
     ctl = ObserverFeedback(d.p, d.K_lon, K_bad, d.L_lon, d.L_lat, (0.0, 0.0))
+    # rotors without a practical limit: the state passes the divergence limit in about a
+    # second (with the design's 10 N the vehicle tumbles for three minutes first)
     with pytest.raises(SimulationDiverged) as info:
-        simulate(d.p, ctl, 600.0, x0=[0, 0, 0.01, 0, 0, 0])
-    assert 0 < info.value.t < 600.0
+        simulate(d.p.replace(f_max=1e9), ctl, 10.0, x0=[0, 0, 0.01, 0, 0, 0])
+    assert 0 < info.value.t < 10.0
     L_bad = -d.L_lat  # an unstable observer
     ctl = ObserverFeedback(d.p, d.K_lon, d.K_lat, d.L_lon, L_bad, (0.0, 0.0))
-    with pytest.raises(SimulationDiverged, match=r"diverged at t = .* s.*poles"):
-        simulate(d.p, ctl, 600.0, x0=[0, 0, 0.01, 0, 0, 0])
+    with pytest.raises(SimulationDiverged, match=r"diverged at t = .* s.*poles") as info:
+        simulate(d.p, ctl, 10.0, x0=[0, 0, 0.01, 0, 0, 0])
+    assert 0 < info.value.t < 10.0
 
 
 @pytest.mark.parametrize("make, match", [
@@ -397,11 +418,11 @@ def test_observer_with_integrators_flies_an_asymmetric_vehicle():
     d = Design(design_vehicle)
     ctl = ObserverFeedback(d.p, d.KI_lon, d.KI_lat, d.L_lon, d.L_lat, (0.5, 1.0),
                            ki_lon=d.ki_lon, ki_lat=d.ki_lat)
-    res = simulate(ASYMMETRIC, ctl, 40.0, noise=(0.001, 0.001, 0.0005))
+    res = simulate(ASYMMETRIC, ctl, 25.0, noise=(0.001, 0.001, 0.0005))  # 0.003 m by 20 s
     assert np.all(np.abs(res.x[-100:, :2] - [0.5, 1.0]) < 0.02)
     # without integral action the unmodelled hover torque leaves a z offset
     plain = simulate(ASYMMETRIC, ObserverFeedback(d.p, d.K_lon, d.K_lat, d.L_lon, d.L_lat,
-                                                  (0.5, 1.0)), 40.0)
+                                                  (0.5, 1.0)), 25.0)
     assert abs(plain.state("z")[-1] - 0.5) > 0.05
 
 
