@@ -256,3 +256,35 @@ def test_the_book_reads_every_code_cell(chapter):
     assert len(seen) == len(cells), (
         f"{chapter.name}: the book's parser sees {len(seen)} of {len(cells)} code cells; "
         "a Markdown line starting with \\begin{...} opens an amsmath block (rewrap it)")
+
+
+def test_save_panel_frames_records_a_panels_figures(tmp_path):
+    """The static book's frames come from a real panel (whose image is a data: URL)."""
+    import io
+    import json
+
+    import numpy as np
+    from matplotlib.figure import Figure
+    from offline_outputs import save_panel_frames
+    from PIL import Image as PILImage
+
+    from vtolbook.widgets import panel, slider
+
+    fig = Figure(figsize=(3, 2))
+    line, = fig.subplots().plot([0, 1], [0, 0], animated=True)
+
+    def draw(a=0.0):
+        line.set_ydata([0, a])
+        return fig
+
+    box = panel(draw, a=slider("a", 0.0, -1.0, 1.0, 0.5))
+    save_panel_frames(str(tmp_path / "frames.json"), frames_per_slider=3)
+    frames = json.loads((tmp_path / "frames.json").read_text())
+    control = box.children[0].children[0]
+    recorded = frames[box.model_id][control.model_id]
+    assert recorded["values"] == [-1.0, 0.0, 1.0]
+    pictures = [PILImage.open(io.BytesIO(base64.b64decode(b))) for b in recorded["images"]]
+    assert all(p.size == (240, 160) for p in pictures)
+    pixels = [np.asarray(p.convert("RGB")) for p in pictures]
+    assert not np.array_equal(pixels[0], pixels[2])     # the line moved
+    assert control.value == 0.0                          # put back
