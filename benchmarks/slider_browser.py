@@ -5,7 +5,8 @@ JupyterLab on 127.0.0.1 with a token, opens the chapter in headless Debian Chrom
 (Playwright), runs all cells and presses an arrow key ``--presses`` times on the first
 slider of every panel. One latency runs from the key event's timestamp to the animation
 frame after the panel's new image has been decoded: the frame that puts the new figure on
-screen. It is measured in the page (no polling from Python).
+screen. It is measured in the page (no polling from Python), once JupyterLab has rendered
+every cell (it renders those below the screen on idle time after "Run All").
 
 The baseline, in the same run: the same chapter with ``vtolbook.widgets.panel`` replaced by
 the naive way, ``ipywidgets.interactive(draw, auto_display)`` (what ``@interact`` does):
@@ -120,6 +121,9 @@ def measure_notebook(browser, server, name: str, presses: int, hold: bool) -> di
         run_s = lab.run_all(page)
         errors = lab.error_outputs(page)
         n_panels = lab.panel_roots(page, at_least=1)  # every notebook measured has one
+        # JupyterLab renders the cells below the screen on idle time after Run All (2.8 s
+        # for chapter 8 at load average 11): the slider is timed on the settled page
+        rendered_s = lab.wait_cells_rendered(page)
         labels = page.evaluate("""() => window.__vb.roots().map(r => {
             const l = r.querySelector('.widget-label'); return l ? l.textContent : '?'; })""")
         panels = []
@@ -128,8 +132,8 @@ def measure_notebook(browser, server, name: str, presses: int, hold: bool) -> di
             panels.append({"label": labels[i], "median_ms": statistics.median(lat),
                            "p90_ms": p90(lat), "all_ms": [round(x, 1) for x in lat]})
         held = lab.hold_key(page, 0) if (hold and n_panels) else None
-        return {"run_all_s": run_s, "errors": errors + log.errors, "panels": panels,
-                "hold": held}
+        return {"run_all_s": run_s, "rendered_s": rendered_s, "errors": errors + log.errors,
+                "panels": panels, "hold": held}
     finally:
         try:
             page.evaluate("window.jupyterapp.shell.currentWidget.sessionContext.shutdown()")

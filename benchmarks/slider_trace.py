@@ -145,7 +145,20 @@ VARIANTS = {
 }
 
 
+_CELLS_JS = """() => { const cells = window.jupyterapp.shell.currentWidget.content.widgets;
+  return {cells: cells.length, attached: cells.filter(c => c.isAttached).length,
+          placeholders: cells.filter(c => typeof c.isPlaceholder === 'function'
+                                          && c.isPlaceholder()).length}; }"""
+
+
+WAIT_RENDERED = False
+
+
 def timeline(page, presses: int, pause_s: float, variant: str = "default") -> list[dict]:
+    print("cells before the presses:", page.evaluate(_CELLS_JS), flush=True)
+    if WAIT_RENDERED:
+        waited = lab.wait_cells_rendered(page)
+        print(f"  after {waited:.1f} s:", page.evaluate(_CELLS_JS), flush=True)
     key = lab.focus_slider(page, 0)
     kernel_exec(page, _KERNEL_PATCH)
     print(kernel_exec(page, VARIANTS[variant]), end="")
@@ -284,7 +297,11 @@ def main() -> int:
     parser.add_argument("--trace", type=Path,
                         help="folder: a Chrome trace of each notebook and variant (last round)")
     parser.add_argument("--json", type=Path)
+    parser.add_argument("--wait-rendered", action="store_true",
+                        help="before the presses, wait until JupyterLab rendered every cell")
     args = parser.parse_args()
+    global WAIT_RENDERED
+    WAIT_RENDERED = args.wait_rendered
     if not lab.chromium_available():
         print("slider_trace: needs Playwright and Chromium (make browser)", file=sys.stderr)
         return 2

@@ -282,6 +282,25 @@ def run_all(page, timeout_s: float = 300.0, quiet_s: float = 3.0) -> float:
     raise TimeoutError(f"run all did not finish in {timeout_s} s: {state}")
 
 
+def wait_cells_rendered(page, timeout_s: float = 60.0) -> float:
+    """Wait until JupyterLab has rendered every cell of the current notebook; return the wait (s).
+
+    In its default windowing mode ("defer") JupyterLab first shows placeholders for the cells
+    below the screen and renders them one by one when the page is idle, for a while after
+    "Run All" has finished (seconds for a long chapter). A slider timed meanwhile shares
+    the page's main thread with that rendering. Returns after ``timeout_s`` regardless.
+    """
+    t0 = time.monotonic()
+    try:
+        page.wait_for_function(
+            """() => window.jupyterapp.shell.currentWidget.content.widgets.every(
+                   c => !(typeof c.isPlaceholder === 'function' && c.isPlaceholder()))""",
+            timeout=timeout_s * 1000, polling=250)
+    except Exception:  # noqa: BLE001 - a timeout: time the slider anyway
+        pass
+    return time.monotonic() - t0
+
+
 def cells_not_run(page) -> list[str]:
     """First lines of the code cells that have no execution count."""
     return page.evaluate("""() => window.jupyterapp.shell.currentWidget.content.widgets
