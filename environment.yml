@@ -33,11 +33,13 @@ dependencies:
   - ruff>=0.17.7
   - docutils>=0.22          # tests/test_demo.py tests book/_ext, which uses docutils
   - pip:
-      # conda-forge lags behind these bounds (schemdraw 0.19, jupyterlab-myst 2.6 there)
+      # conda-forge lags behind these bounds (schemdraw 0.19, jupyterlab-myst 2.6 there);
+      # isal from PyPI too, with the bound pyproject.toml tested
       - schemdraw>=0.23
       - jupyterlab-myst>=2.7
+      - isal>=1.9.1              # vtolbook.widgets deflates the panels' PNGs with ISA-L
       # book (the `book` extra): only for `make book`, i.e. the sphinx-build line above;
-      # from PyPI like the two above, so that its bounds are the ones pyproject.toml tested
+      # from PyPI like those above, so that its bounds are the ones pyproject.toml tested
       - sphinx>=9.0.4
       - myst-nb>=1.4
       - sphinx-book-theme>=1.4

@@ -22,7 +22,7 @@ are encoded as a fast PNG, which replaces the value of an :class:`ipywidgets.Ima
 sent as a ``data:`` URL (``format="url"``): the browser then has the new pixels at once,
 where raw bytes would make the Image view register a blob URL and fetch it back through
 the browser process before the figure could change (see :func:`image_bytes`).
-That costs about 1 ms of drawing plus 2 ms of encoding, against 30-40 ms for a full
+That costs about 1 ms of drawing plus 1 ms of encoding, against 30-40 ms for a full
 redraw and ``savefig``. Anything that changes a static part (a limit, a tick, a title that
 is not animated, ``ax.cla()``) marks the figure stale, and the next move redraws the
 background first: always correct, only slower.
