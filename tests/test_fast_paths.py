@@ -572,6 +572,9 @@ def test_a_small_fleet_is_one_simulate_per_vehicle_to_the_bit():
     for run, v, gen in zip(fleet, FLEET, gens, strict=True):
         assert run.params is v
         assert_same_results(run, simulate(v, ctl, 3.0, rng=gen, **kwargs))
+    # log=False reaches each flight too
+    assert simulate(P, ctl, 0.1).log != {}
+    assert all(run.log == {} for run in dynamics.simulate_fleet(FLEET, ctl, 0.1, log=False))
 
 
 def test_a_fleet_of_the_threshold_flies_the_batch_path(monkeypatch):

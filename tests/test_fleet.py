@@ -92,7 +92,7 @@ def test_plain_function_controller_falls_back_to_simulate():
 def test_fleet_x0_broadcast_and_per_vehicle():
     ctl = CONTROLLERS["slc"]()
     runs = simulate_fleet(VEHICLES[:2], ctl, 0.5, x0=[0, 1, 0, 0, 0, 0])
-    assert all(r.x[0, 1] == 1.0 for r in runs)
+    assert all(r.x[0, 1] == 1.0 and r.disturbance is None for r in runs)
     with pytest.raises(ValueError, match=r"one row of 6 per vehicle, shape \(2, 6\); got "
                                          r"shape \(3, 6\)$"):
         simulate_fleet(VEHICLES[:2], ctl, 0.5, x0=np.zeros((3, 6)))
@@ -171,6 +171,7 @@ def test_fleet_equals_simulate_when_saturated(name):
         assert any(run.saturated.any() for run in fleet)
     for run, v in zip(fleet, vehicles, strict=True):
         alone = simulate(v, ctl, 6.0, disturbance=(0.3, -0.2, 0.01))
+        np.testing.assert_array_equal(run.disturbance, alone.disturbance)
         np.testing.assert_allclose(run.x, alone.x, rtol=0, atol=1e-9)
         np.testing.assert_allclose(run.u_cmd, alone.u_cmd, rtol=0, atol=1e-9)
         np.testing.assert_allclose(run.u, alone.u, rtol=0, atol=1e-9)
