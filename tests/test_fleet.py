@@ -93,6 +93,7 @@ def test_fleet_x0_broadcast_and_per_vehicle():
     ctl = CONTROLLERS["slc"]()
     runs = simulate_fleet(VEHICLES[:2], ctl, 0.5, x0=[0, 1, 0, 0, 0, 0])
     assert all(r.x[0, 1] == 1.0 and r.disturbance is None for r in runs)
+    assert runs[0].log and simulate_fleet(VEHICLES[:2], ctl, 0.1, log=False)[0].log == {}
     with pytest.raises(ValueError, match=r"one row of 6 per vehicle, shape \(2, 6\); got "
                                          r"shape \(3, 6\)$"):
         simulate_fleet(VEHICLES[:2], ctl, 0.5, x0=np.zeros((3, 6)))

@@ -890,8 +890,7 @@ def simulate_fleet(
         np.add(f_l, f_r, out=Ft)
         np.subtract(f_r, f_l, out=Qth)
         Qth *= d_arm
-        if dth:
-            Qth += dth
+        Qth += dth  # as simulate: d (f_r - f_l) + tau_d
         step(S, Ft, Qth, dz, dh)
     if reference is None:
         R = None
