@@ -221,3 +221,17 @@ def test_fleet_noise_is_drawn_from_seed_0_by_default():
             np.testing.assert_array_equal(run.y, same.y)
     other = simulate_fleet(VEHICLES[:2], ctl, 0.1, noise=noise, rng=1)
     assert not np.array_equal(default[0].y, other[0].y)
+
+
+def test_a_fleet_starting_beyond_the_limit_diverges_in_its_first_step():
+    """As simulate: the initial state is not checked, the first step's result is."""
+    ctl = CONTROLLERS["slc"]()
+    x0 = [2.0 * dynamics.DIVERGENCE_LIMIT, 0.0, 0.0, 0.0, 0.0, 0.0]
+    with pytest.raises(SimulationDiverged) as alone:
+        simulate(P, ctl, 0.1, x0=x0)
+    with pytest.raises(SimulationDiverged,
+                       match=r"^vehicle 1 diverged between t = 0\.000 s and t = 0\.010 s") as info:
+        simulate_fleet([P, P], ctl, 0.1, x0=[[0.0] * 6, x0])
+    assert info.value.t == alone.value.t == 0.0
+    np.testing.assert_array_equal(info.value.x, x0)
+    np.testing.assert_array_equal(alone.value.x, x0)
