@@ -482,11 +482,11 @@ def test_rise_time_scales_out_the_final_value_and_counts_the_feedthrough():
     # starting exactly at the low level: its crossing is t = 0, not a failure
     at_low = control.ss([[-a]], [[a]], [[0.9]], [[0.1]])     # final value 1, y(0) = 0.1
     assert q.rise_time(at_low) == pytest.approx(-math.log(1 - 0.8 / 0.9) / a, rel=1e-10)
-    # a fast lag (2 ms) to the same relative accuracy: the crossings are found to far less
-    # than a millisecond (brentq's default xtol, 2e-12 s, would be 1e-9 of it)
+    # a fast lag (2.2 ms): each crossing is found to 1e-14 s, so the rise time to 9e-12 of
+    # itself (brentq's default xtol, 2e-12 s, would allow 2e-9, and misses by 5e-11)
     a = 1000.0
     fast = q.rise_time(control.ss([[-a]], [[a]], [[1.0]], 0))
-    assert fast == pytest.approx(math.log(9) / a, rel=1e-12, abs=0)
+    assert fast == pytest.approx(math.log(9) / a, rel=2e-11, abs=0)
 
 
 def test_rise_time_to_the_first_crossing_of_the_final_value():
@@ -502,9 +502,10 @@ def test_rise_time_to_the_first_crossing_of_the_final_value():
     with pytest.raises(ValueError, match="^the response does not reach 100% of its final value$"):
         q.rise_time(first_order, low=0.0, high=1.0)
     # the search spans 20 time constants of the slowest pole: 1 - exp(-t) reaches
-    # 1 - exp(-19.5) at 19.5 s, and 1 - exp(-20.5) counts as never
+    # 1 - exp(-19.5) at 19.5 s, and 1 - exp(-20.5) counts as never (that close to the final
+    # value the response rises by 3e-9 per s: a rounding of y of 1e-16 moves the root 3e-8 s)
     lag = control.ss([[-1.0]], [[1.0]], [[1.0]], 0)
-    assert q.rise_time(lag, low=0.0, high=1 - math.exp(-19.5)) == pytest.approx(19.5, rel=1e-9)
+    assert q.rise_time(lag, low=0.0, high=1 - math.exp(-19.5)) == pytest.approx(19.5, abs=1e-6)
     with pytest.raises(ValueError, match="does not reach"):
         q.rise_time(lag, low=0.0, high=1 - math.exp(-20.5))
 
