@@ -655,7 +655,8 @@ def rise_time(sys: control.StateSpace, *, input: int = 0, output: int = 0,
     The step response ``y(t) = C \int_0^t e^{A s} ds B + D`` is evaluated exactly (on a
     grid by powers of one matrix exponential, between grid points by one each), and its
     first crossings of ``low`` and ``high`` times its final value are found by root finding,
-    not read off the grid.
+    not read off the grid. The grid spans 20 time constants of the slowest pole: a level
+    first reached later than that counts as not reached.
 
     Raises
     ------
