@@ -290,6 +290,12 @@ def test_slc_reads_only_the_outputs(vehicle):
         x = rng.normal(size=6)
         x3 = x[:3].copy()
         assert a(k * DT, x) == b(k * DT, x3)
+    # any sequence of floats will do: a list or tuple of the state or of the outputs
+    for as_sequence in (list, tuple):
+        a.reset()
+        b.reset()
+        for k, y in enumerate((x, x3, x)):
+            assert a(k * DT, as_sequence(y.tolist())) == b(k * DT, y)
 
 
 def test_slc_mass_error_gives_the_predicted_steady_state_error():

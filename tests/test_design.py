@@ -211,16 +211,18 @@ def test_successive_loop_closure_report_numbers():
     assert g.kp_theta * p.Jc / p.inertia == pytest.approx(2.75**2 * p.Jc)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(tr_h=-1.0), "tr_h"),
-    (dict(tr_theta=0.0), "tr_theta"),
-    (dict(separation=0.5), "separation must be >= 1"),
-    (dict(separation=-2.0), "separation"),
-    (dict(zeta_z=0.0), "zeta_z"),
-    (dict(zeta_h=-0.7), "zeta_h"),
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(tr_h=-1.0), "tr_h must be a positive finite number s, got -1.0"),
+    (dict(tr_theta=0.0), "tr_theta must be a positive finite number s, got 0.0"),
+    (dict(separation=0.5), "separation must be >= 1 (the outer position loop slower than the "
+                           "inner pitch loop), got 0.5; "),
+    (dict(separation=-2.0), "separation must be a positive finite number, got -2.0"),
+    (dict(zeta_z=0.0), "zeta_z must be a positive finite number, got 0.0"),
+    (dict(zeta_h=-0.7), "zeta_h must be a positive finite number, got -0.7"),
+    (dict(zeta_theta=0.0), "zeta_theta must be a positive finite number, got 0.0"),
 ])
-def test_successive_loop_closure_rejects_bad_input(kwargs, match):
-    with pytest.raises(ValueError, match=match):
+def test_successive_loop_closure_rejects_bad_input(kwargs, message):
+    with pytest.raises(ValueError, match="^" + re.escape(message)):
         successive_loop_closure(VTOLParams.controlbook(), **kwargs)
 
 
@@ -239,6 +241,16 @@ def test_bass_gura_matches_place_and_acker_lateral(name):
     np.testing.assert_allclose(K, control.place(A, B, poles), rtol=1e-8)
     np.testing.assert_allclose(K, np.reshape(control.acker(A, B, poles), (1, -1)), rtol=1e-8)
     np.testing.assert_allclose(sorted_eig(A - B @ K), np.sort_complex(poles), atol=1e-8)
+
+
+def test_bass_gura_places_the_poles_of_a_plant_with_no_pole_at_zero():
+    """The VTOL's loops have open-loop poles at 0 (a_n = 0); here every a_k is nonzero."""
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-6.0, -11.0, -6.0]])  # poles -1, -2, -3
+    B = np.array([[0.0], [1.0], [1.0]])
+    assert np.all(np.poly(A)[1:] != 0.0)
+    poles = [-4.0, -5.0 + 1.0j, -5.0 - 1.0j]
+    K = bass_gura(A, B, poles)
+    np.testing.assert_allclose(sorted_eig(A - B @ K), np.sort_complex(poles), atol=1e-9)
 
 
 def test_bass_gura_symbolic_double_integrator():

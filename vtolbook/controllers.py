@@ -61,6 +61,7 @@ from __future__ import annotations
 import functools
 import itertools
 import math
+import operator
 
 import numpy as np
 
@@ -478,9 +479,9 @@ class SuccessiveLoopClosure:
         self.altitude = PID(g["kp_h"], ki_h, g["kd_h"], limit=(-self.F_e, F_max - self.F_e),
                             **common)
         self.position = PID(g["kp_z"], ki_z, g["kd_z"], limit=theta_max, **common)
+        # the pitch loop is a PD (no integral gain): it has nothing to unwind, ever
         self.pitch = PID(g["kp_theta"], 0.0, g["kd_theta"], **common)
         self._unwind_altitude = self.altitude.ki != 0.0 and self.altitude.anti_windup is not None
-        self._unwind_pitch = self.pitch.ki != 0.0 and self.pitch.anti_windup is not None
         self.reset()
 
     def reset(self) -> None:
@@ -502,13 +503,11 @@ class SuccessiveLoopClosure:
 
     def applied(self, t: float, u) -> None:
         """Hand the thrust and torque of the applied rotor forces ``u`` back to the PIDs."""
-        # only PIDs with an integrator have anything to unwind
-        if self._unwind_altitude or self._unwind_pitch:
-            F, tau = force_torque(u[0], u[1], self.params)
-            if self._unwind_altitude:
-                self.altitude.applied(F - self.F_e)
-            if self._unwind_pitch:
-                self.pitch.applied(tau - self.tau_e)
+        # only a PID with an integrator has anything to unwind: the altitude PID's, if any
+        # (the position PID's output is a pitch reference, which nothing limits further)
+        if self._unwind_altitude:
+            F, _ = force_torque(u[0], u[1], self.params)
+            self.altitude.applied(F - self.F_e)
 
     def log(self) -> dict[str, float]:
         """Return the references, the pitch reference, commanded ``F, tau`` and integrators."""
@@ -530,12 +529,12 @@ class SuccessiveLoopClosure:
             return None
         alt_update, alt_applied, alt_integrator, alt_save = self.altitude._stepper()
         pos_update, _, pos_integrator, pos_save = self.position._stepper()
-        pitch_update, pitch_applied, _, pitch_save = self.pitch._stepper()
+        pitch_update, _, _, pitch_save = self.pitch._stepper()
         F_e, tau_e = self.F_e, self.tau_e
         force_torque, rotor_forces = float_mixer(self.params)
         reference = self.reference
         samples = _reference_samples(reference, times)
-        unwind_altitude, unwind_pitch = self._unwind_altitude, self._unwind_pitch
+        unwind_altitude = self._unwind_altitude
         last = self._last
 
         def command(i, z, h, theta):
@@ -553,11 +552,8 @@ class SuccessiveLoopClosure:
             return rotor_forces(F, tau)
 
         def applied(i, u):
-            F, tau = force_torque(*u)
-            if unwind_altitude:
-                alt_applied(F - F_e)
-            if unwind_pitch:
-                pitch_applied(tau - tau_e)
+            F, _ = force_torque(*u)
+            alt_applied(F - F_e)
 
         def log_row():
             return (*last, alt_integrator(), pos_integrator())
@@ -568,7 +564,7 @@ class SuccessiveLoopClosure:
             pitch_save()
             self._last = last
 
-        return _Flight(command, applied if unwind_altitude or unwind_pitch else None, log_row,
+        return _Flight(command, applied if unwind_altitude else None, log_row,
                        tuple((key, 1) for key in ("z_r", "h_r", "theta_r", "F", "tau",
                                                   "x_I_h", "x_I_z")), close,
                        reads_outputs_only=True)
@@ -638,8 +634,8 @@ def _neg_dot(K: tuple[float, ...], x) -> float:
     sums floats with compensation).
     """
     total = 0.0
-    for k, v in zip(K, x, strict=True):
-        total += k * v
+    for kv in map(operator.mul, K, x):  # the callers pass states of len(K) entries
+        total += kv
     return -total
 
 
@@ -1388,8 +1384,8 @@ class _PIDBatch:
             self._unwind(u)
         return u
 
-    def applied(self, u) -> None:
-        self._unwind(u if type(u) is np.ndarray else np.asarray(u, dtype=float))
+    def applied(self, u: np.ndarray) -> None:
+        self._unwind(u)  # a float array: the twins hand back what the rotors applied
 
     def _unwind(self, u_applied: np.ndarray) -> None:
         if not self._unwinds:
@@ -1442,13 +1438,10 @@ class _SLCBatch:
         return rotor_forces(F, tau, self.params)
 
     def applied(self, t, U) -> None:
-        # only PIDs with an integrator have anything to unwind (as SuccessiveLoopClosure)
-        if self.altitude._unwinds or self.pitch._unwinds:
-            F, tau = force_torque(U[:, 0], U[:, 1], self.params)
-            if self.altitude._unwinds:
-                self.altitude.applied(F - self.F_e)
-            if self.pitch._unwinds:
-                self.pitch.applied(tau - self.tau_e)
+        # only the altitude PID has anything to unwind (as SuccessiveLoopClosure)
+        if self.altitude._unwinds:
+            F, _ = force_torque(U[:, 0], U[:, 1], self.params)
+            self.altitude.applied(F - self.F_e)
 
     def log(self) -> dict:
         z_r, h_r, theta_r, F, tau = self._last
