@@ -235,3 +235,73 @@ def test_a_fleet_starting_beyond_the_limit_diverges_in_its_first_step():
     assert info.value.t == alone.value.t == 0.0
     np.testing.assert_array_equal(info.value.x, x0)
     np.testing.assert_array_equal(alone.value.x, x0)
+
+
+class HoverBatch:
+    """A batch controller without a fast path (so the batch path flies it): hover forces."""
+
+    dt = 0.01
+
+    def __init__(self, f=P.hover_rotor_forces):
+        self.f, self.applied_at = f, []
+
+    def batch(self, n):
+        return self
+
+    def reset(self):
+        pass
+
+    def __call__(self, t, Y):
+        return np.full(len(Y), self.f[0]), np.full(len(Y), self.f[1])
+
+    def applied(self, t, U):
+        self.applied_at.append(t)
+
+
+def test_a_batch_fleet_records_what_simulate_records():
+    """Times, a plain function's reference (integers read as floats), the disturbance."""
+    kwargs = dict(reference=lambda t: (int(t > 0.05), 2), disturbance=lambda t: (0.1, t, 0.0))
+    ctl = HoverBatch()
+    runs = simulate_fleet([P, P], ctl, 0.1, **kwargs)
+    assert ctl.applied_at == runs[0].t.tolist()
+    def hover(t, x):
+        return P.hover_rotor_forces
+
+    alone = simulate(P, hover, 0.1, **kwargs)
+    for name in ("t", "r", "disturbance"):
+        assert getattr(runs[1], name).dtype == np.float64
+        np.testing.assert_array_equal(getattr(runs[1], name), getattr(alone, name), name)
+    assert simulate_fleet([P], HoverBatch(), 0.1)[0].r is None
+    # a signal is evaluated on all the times at once, as simulate does (before its start
+    # this ramp is -0.0 so, +0.0 called at one time)
+    ref = signals.stack(signals.ramp(-1.0, start=1.0, offset=-0.0), 1.0)
+    fleet_r = simulate_fleet([P], HoverBatch(), 0.1, reference=ref)[0].r
+    assert fleet_r.tobytes() == simulate(P, hover, 0.1, reference=ref).r.tobytes()
+
+
+def test_a_batch_fleet_counts_a_state_at_the_limit_as_diverged():
+    """As simulate: each component must lie strictly inside the limit."""
+    lim = dynamics.DIVERGENCE_LIMIT
+    x0 = [lim, 0.0, 0.0, 0.0, 0.0, 0.0]  # at rest at hover: it stays exactly there
+    with pytest.raises(SimulationDiverged):
+        simulate(P, lambda t, x: P.hover_rotor_forces, 0.1, x0=x0)
+    with pytest.raises(SimulationDiverged, match="^vehicle 1 diverged between t = 0.000 s"):
+        simulate_fleet([P, P], HoverBatch(), 0.1, x0=[[0.0] * 6, x0])
+
+
+def test_a_batch_fleet_refuses_non_finite_rotor_forces():
+    with pytest.raises(ValueError, match=r"^the controller returned non-finite rotor forces at "
+                                         r"t = 0\.000 s$"):
+        simulate_fleet([P, P], HoverBatch((np.nan, 1.0)), 0.1)
+
+
+def test_a_batch_fleet_names_the_sample_of_a_bad_log():
+    class Logging(HoverBatch):
+        calls = 0
+
+        def log(self):
+            self.calls += 1
+            return {"a": 1.0} if self.calls < 3 else {"b": 1.0}
+
+    with pytest.raises(ValueError, match=r"at t = 0\.020 s it returned \{'b': 1\.0\}"):
+        simulate_fleet([P], Logging(), 0.1)
