@@ -114,8 +114,9 @@ def test_pid_repr_rebuilds_the_pid(limit):
     lambda: PID(0.6, 0.8, 0.05, dt=DT, limit=(-0.4, math.inf), derivative_of="error"),
     lambda: PID(0.6, 0.8, 0.05, dt=DT, limit=(-math.inf, 0.3)),
     lambda: PID(0.6, 0.8, 0.05, dt=DT, limit=(-0.9, 0.7), anti_windup=False),
+    lambda: PID(1.0, 0.8, 1.0, dt=DT, limit=(-0.9, 0.7)),  # unit gains are not zero gains
 ], ids=["clamp", "back-calculation", "back-calculation-ki-1", "error-low-limit", "high-limit",
-        "no-anti-windup"])
+        "no-anti-windup", "unit-kp-kd"])
 def test_the_fleet_twin_of_a_pid_is_n_pids(make):
     """The array PID that flies fleets (``controllers._PIDBatch``) gives, vehicle by vehicle,
     what one PID per vehicle gives, with an actuator limit applied after it that sometimes
