@@ -92,7 +92,8 @@ def test_plain_function_controller_falls_back_to_simulate():
 def test_fleet_x0_broadcast_and_per_vehicle():
     ctl = CONTROLLERS["slc"]()
     runs = simulate_fleet(VEHICLES[:2], ctl, 0.5, x0=[0, 1, 0, 0, 0, 0])
-    assert all(r.x[0, 1] == 1.0 for r in runs)
+    assert all(r.x[0, 1] == 1.0 and r.disturbance is None for r in runs)
+    assert runs[0].log and simulate_fleet(VEHICLES[:2], ctl, 0.1, log=False)[0].log == {}
     with pytest.raises(ValueError, match=r"one row of 6 per vehicle, shape \(2, 6\); got "
                                          r"shape \(3, 6\)$"):
         simulate_fleet(VEHICLES[:2], ctl, 0.5, x0=np.zeros((3, 6)))
@@ -171,6 +172,7 @@ def test_fleet_equals_simulate_when_saturated(name):
         assert any(run.saturated.any() for run in fleet)
     for run, v in zip(fleet, vehicles, strict=True):
         alone = simulate(v, ctl, 6.0, disturbance=(0.3, -0.2, 0.01))
+        np.testing.assert_array_equal(run.disturbance, alone.disturbance)
         np.testing.assert_allclose(run.x, alone.x, rtol=0, atol=1e-9)
         np.testing.assert_allclose(run.u_cmd, alone.u_cmd, rtol=0, atol=1e-9)
         np.testing.assert_allclose(run.u, alone.u, rtol=0, atol=1e-9)
@@ -219,3 +221,17 @@ def test_fleet_noise_is_drawn_from_seed_0_by_default():
             np.testing.assert_array_equal(run.y, same.y)
     other = simulate_fleet(VEHICLES[:2], ctl, 0.1, noise=noise, rng=1)
     assert not np.array_equal(default[0].y, other[0].y)
+
+
+def test_a_fleet_starting_beyond_the_limit_diverges_in_its_first_step():
+    """As simulate: the initial state is not checked, the first step's result is."""
+    ctl = CONTROLLERS["slc"]()
+    x0 = [2.0 * dynamics.DIVERGENCE_LIMIT, 0.0, 0.0, 0.0, 0.0, 0.0]
+    with pytest.raises(SimulationDiverged) as alone:
+        simulate(P, ctl, 0.1, x0=x0)
+    with pytest.raises(SimulationDiverged,
+                       match=r"^vehicle 1 diverged between t = 0\.000 s and t = 0\.010 s") as info:
+        simulate_fleet([P, P], ctl, 0.1, x0=[[0.0] * 6, x0])
+    assert info.value.t == alone.value.t == 0.0
+    np.testing.assert_array_equal(info.value.x, x0)
+    np.testing.assert_array_equal(alone.value.x, x0)
