@@ -199,6 +199,16 @@ def test_observer_with_integrators_flies_perturbed_vehicles(seed):
 
 
 # -------------------------------------------------------- DisturbanceObserverFeedback
+def test_the_disturbance_estimate_starts_at_zero(d):
+    """xhat0 sets the six states; the disturbance estimates start at 0."""
+    xhat0 = [0.1, 0.2, 0.03, 0.0, -0.1, 0.0]
+    ctl = DisturbanceObserverFeedback(d.p, d.K_lon, d.K_lat, *d.disturbance_observer(), (0, 0),
+                                      xhat0=xhat0)
+    ctl.reset()
+    np.testing.assert_array_equal(ctl.dhat, [0.0, 0.0])
+    np.testing.assert_array_equal(ctl.xhat, xhat0)
+
+
 def test_input_disturbances_are_estimated_and_cancelled(d):
     L_lon, L_lat = d.disturbance_observer()
     dist = (0.0, 0.4, 0.01)  # a gust on h (N) and a torque (N m): both enter at the inputs
