@@ -293,6 +293,14 @@ def test_a_sampled_disturbance_flies_the_contract_path_too():
     assert_same_results(fast, plain)
 
 
+def test_a_stack_disturbance_is_not_called_at_each_sample(monkeypatch):
+    def called_at(fn, t):
+        raise AssertionError(f"the stack was called at t = {t}")
+    monkeypatch.setattr(dynamics, "_disturbance_at", called_at)
+    run = simulate(P, SS_KINDS["StateFeedback"]((0.0, 0.0)), 0.1, disturbance=GUST_SIGNALS)
+    assert run.disturbance.tolist() == [list(GUST_SIGNALS(t)) for t in run.t.tolist()]
+
+
 def test_disturbance_samples_are_taken_only_from_a_finite_stack_of_three():
     t = np.arange(5) * 0.5
     samples = dynamics._disturbance_samples(GUST_SIGNALS, t)
