@@ -487,11 +487,24 @@ def test_text_metrics_equal_the_stock_metrics(props):
     assert vw._plain_script("tilt 1°: θ₀ −μ/M ≤ 2") and not vw._plain_script("e\u0301")
 
 
+def _assert_cache_lays_out_as_matplotlib(renderer, cache, prop, s):
+    """Assert that the text cache lays ``s`` out glyph for glyph as FreeType does whole (a
+    fresh layout, not one cached before); return the font."""
+    from matplotlib.backends.backend_agg import get_hinting_flag
+
+    font = renderer._prepare_font(prop)
+    whole = [(it.glyph_index, it.x, it.y) for it in font._layout(s, get_hinting_flag())]
+    cache._shaped.clear()
+    ours = [(it.glyph_index, it.x, it.y) for it in cache._shape(renderer, s, prop)[2]]
+    assert ours == whole, s
+    return font
+
+
 @needs_fast_text
 @pytest.mark.parametrize("props", [dict(size=12), dict(size=9, weight="bold"),
                                    dict(size=10, family="monospace")])
 def test_word_by_word_layout_equals_the_whole_layout(props):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg, get_hinting_flag
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.font_manager import FontProperties
 
     renderer = FigureCanvasAgg(Figure(dpi=80)).get_renderer()
@@ -505,11 +518,7 @@ def test_word_by_word_layout_equals_the_whole_layout(props):
     strings += ["  double  spaces ", "T T", "A V", "Y .", "f f", "1 1"]
     composed = 0
     for s in strings:
-        font = renderer._prepare_font(prop)
-        whole = [(it.glyph_index, it.x, it.y) for it in font._layout(s, get_hinting_flag())]
-        cache._shaped.clear()
-        ours = [(it.glyph_index, it.x, it.y) for it in cache._shape(renderer, s, prop)[2]]
-        assert ours == whole, s
+        _assert_cache_lays_out_as_matplotlib(renderer, cache, prop, s)
         composed += any(type(it).__name__ == "_Glyph" for it in cache._shape(renderer, s, prop)[2])
     assert composed > 200                  # most strings were put together from their words
 
@@ -532,11 +541,7 @@ def test_numbers_laid_out_from_their_characters_equal_the_whole_layout(props):
     strings += [f"error {s} cm, {s}" for s in strings[::7]]  # numbers among words
     numbers = 0
     for s in strings:
-        font = renderer._prepare_font(prop)
-        whole = [(it.glyph_index, it.x, it.y) for it in font._layout(s, get_hinting_flag())]
-        cache._shaped.clear()
-        ours = [(it.glyph_index, it.x, it.y) for it in cache._shape(renderer, s, prop)[2]]
-        assert ours == whole, s
+        font = _assert_cache_lays_out_as_matplotlib(renderer, cache, prop, s)
         numbers += cache._number(renderer, font, prop.get_size_in_points(), s, prop) is not None
     assert numbers > 400                   # most numbers were put together from characters
     # only numbers, and only of two characters or more
