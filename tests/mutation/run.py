@@ -309,8 +309,9 @@ class CollectedTests:
 
         self.failed = False
         self.reset = CacheReset()
-        args = ["--rootdir=.", "--tb=no", "-q", "-x", "--capture=no", "-p", "no:randomly",
-                "-p", "no:random-order", *runner._pytest_add_cli_args_test_selection,
+        # mutmut's own arguments of a mutant's run (execute_pytest, _pytest_args_regular_run),
+        # with no traceback and no output capture
+        args = ["--rootdir=.", "--tb=no", "--capture=no", *runner._pytest_args_regular_run([]),
                 *runner._pytest_add_cli_args]
         here = os.getcwd()
         os.chdir(ROOT / "mutants")
