@@ -1,7 +1,7 @@
 """Slider latency in a real browser: every chapter's panels, vtolbook's panel against ``interact``.
 
-For each chapter in ``notebooks/`` (or those named on the command line) this starts
-JupyterLab on 127.0.0.1 with a token, opens the chapter in headless Debian Chromium
+For each chapter in ``notebooks/`` that makes a slider panel (chapters 1-19; or those named
+on the command line) this starts JupyterLab on 127.0.0.1 with a token, opens the chapter in headless Debian Chromium
 (Playwright), runs all cells and presses an arrow key ``--presses`` times on the first
 slider of every panel. One latency runs from the key event's timestamp to the animation
 frame after the panel's new image has been decoded: the frame that puts the new figure on
@@ -26,6 +26,12 @@ panels of Parts II-IV (chapters 7 and later). Exits 1 if a goal is missed, 2 if 
 Playwright is missing (``make browser``). Timings on a loaded machine are not the machine's:
 the load average is printed with them.
 
+A chapter that cannot be measured (an error, a panel that never renders) is reported as
+such and the run goes on with the next; ``--json`` is rewritten after every chapter. Every
+chapter on a quiet 2-core machine takes about 55 s with ``--no-hold`` (both notebooks run,
+15 presses each way) and about 70 s with the held-key test: 17-18 and 21-22 minutes for all 19
+(``--naive-presses 8`` saves about 5 s a chapter). Progress goes to stderr.
+
 Run: ``.venv/bin/python benchmarks/slider_browser.py [05 ...] [--presses 15] [--json out.json]``
 """
 
@@ -34,10 +40,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import statistics
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 # as the Makefile sets it for the kernels (LabServer's kernels inherit it)
@@ -86,11 +94,21 @@ box
 FLOORS = {"floor": True, "floor-bytes": False}
 
 
+#: A chapter has a slider panel if a code line calls ``panel(``.
+_PANEL_CALL = re.compile(r"^[^#\n]*\bpanel\(", re.MULTILINE)
+
+
+def has_panel(chapter: Path) -> bool:
+    """Whether the chapter makes a slider panel (chapters 20-21, errata and notation, do not)."""
+    return bool(_PANEL_CALL.search(chapter.read_text(encoding="utf-8")))
+
+
 def chapter_paths(selection: list[str]) -> list[Path]:
+    """The chapters to measure: those named (by number prefix), else every one with a panel."""
     chapters = sorted((ROOT / "notebooks").glob("[0-9][0-9]-*.md"))
     if selection:
         chapters = [c for c in chapters if any(c.name.startswith(s) for s in selection)]
-    return chapters
+    return [c for c in chapters if has_panel(c)]
 
 
 def prepare(root: Path, chapters: list[Path]) -> None:
@@ -149,10 +167,15 @@ def goal_ms(chapter: Path) -> float:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("chapters", nargs="*", help="chapter numbers (default: all)")
-    parser.add_argument("--presses", type=int, default=15)
+    parser.add_argument("--presses", type=int, default=15, help="key presses per panel")
+    parser.add_argument("--naive-presses", type=int, default=None,
+                        help="key presses per panel of the @interact baseline "
+                             "(default: --presses)")
     parser.add_argument("--no-hold", action="store_true", help="skip the held-key test")
     parser.add_argument("--json", type=Path, help="write every measurement here")
     args = parser.parse_args()
+    if args.naive_presses is None:
+        args.naive_presses = args.presses
     if not lab.chromium_available():
         print("slider_browser: needs Playwright and /usr/bin/chromium (make browser)",
               file=sys.stderr)
@@ -160,6 +183,11 @@ def main() -> int:
     from playwright.sync_api import sync_playwright
 
     chapters = chapter_paths(args.chapters)
+    if not chapters:
+        print(f"slider_browser: no chapter with a slider panel matches {args.chapters}",
+              file=sys.stderr)
+        return 2
+    t_start = time.monotonic()
     root = Path(tempfile.mkdtemp(prefix="vtolbook-bench-"))
     results: dict = {"load_before": os.getloadavg(), "chapters": {}}
     prepare(root, chapters)
@@ -170,22 +198,31 @@ def main() -> int:
             for name in FLOORS:
                 results[name] = measure_notebook(browser, server, f"{name}.ipynb",
                                                  args.presses, hold=False)
-            for chapter in chapters:
-                fast = measure_notebook(browser, server, chapter.name, args.presses,
-                                        hold=not args.no_hold)
-                naive = measure_notebook(browser, server, f"{chapter.stem}.naive.ipynb",
-                                         args.presses, hold=not args.no_hold)
-                results["chapters"][chapter.name] = {"panel": fast, "interact": naive,
-                                                     "goal_ms": goal_ms(chapter)}
+            for n, chapter in enumerate(chapters, 1):
+                entry = results["chapters"][chapter.name] = {"goal_ms": goal_ms(chapter)}
+                for way, name, presses in (
+                        ("panel", chapter.name, args.presses),
+                        ("interact", f"{chapter.stem}.naive.ipynb", args.naive_presses)):
+                    try:
+                        entry[way] = measure_notebook(browser, server, name, presses,
+                                                      hold=not args.no_hold)
+                    except Exception as exc:  # noqa: BLE001 - one chapter must not end the run
+                        entry[way] = {"failed": f"{type(exc).__name__}: {exc}"[:500]}
+                print(f"[{time.monotonic() - t_start:6.0f} s] {n}/{len(chapters)} {chapter.name} "
+                      f"(load {os.getloadavg()[0]:.1f})", file=sys.stderr, flush=True)
+                if args.json:   # what is measured so far survives a run cut short
+                    args.json.write_text(json.dumps(results, indent=1))
             browser.close()
     finally:
         shutil.rmtree(root, ignore_errors=True)
     results["load_after"] = os.getloadavg()
+    results["elapsed_s"] = time.monotonic() - t_start
 
     floor = results["floor"]["panels"][0]
     print(f"slider latency, key press -> new figure on screen, {args.presses} presses per "
           f"panel (load average {results['load_before'][0]:.1f} before, "
-          f"{results['load_after'][0]:.1f} after, {os.cpu_count()} cores)")
+          f"{results['load_after'][0]:.1f} after, {os.cpu_count()} cores; "
+          f"{len(chapters)} chapters in {results['elapsed_s'] / 60:.1f} min)")
     raw = results["floor-bytes"]["panels"][0]
     print(f"floor (Image widget, precomputed PNG as a data: URL): median "
           f"{floor['median_ms']:.0f} ms, p90 {floor['p90_ms']:.0f} ms; as raw bytes (blob URL): "
@@ -194,6 +231,14 @@ def main() -> int:
           f"{'interact':>8s} {'p90':>6s}  {'ratio':>5s}  goal")
     for name, res in results["chapters"].items():
         fast, naive = res["panel"], res["interact"]
+        for way, got in (("panel", fast), ("interact", naive)):
+            if "failed" in got:
+                print(f"{name}: the {way} notebook could not be measured: {got['failed']}")
+                failed = True
+        if "failed" in fast:
+            continue
+        if "failed" in naive:
+            naive = {"errors": [], "panels": [], "hold": None}
         errors = list(dict.fromkeys(fast["errors"] + naive["errors"]))   # unique, in order
         if errors:
             shown = "; ".join(e.replace("\n", " ")[:160] for e in errors[:3])
@@ -208,8 +253,8 @@ def main() -> int:
             print(f"{name[:28]:28s} {p['label'][:28]:28s} {p['median_ms']:7.0f} "
                   f"{p['p90_ms']:6.0f}  {naive_txt}  {ratio}  "
                   f"{'ok' if ok else 'MISSED'} (<= {res['goal_ms']:.0f})")
-        for way in ("panel", "interact"):
-            held = res[way]["hold"]
+        for way, got in (("panel", fast), ("interact", naive)):
+            held = got["hold"]
             if held:
                 print(f"{'':28s} held key, {way:8s}: {held['keys']} key events -> "
                       f"{held['figures']} figures, last one {held['lag_ms']:.0f} ms after the "
