@@ -253,6 +253,24 @@ def test_pid_bad_input(kwargs, match):
         PID(kp, ki, kd, **args)
 
 
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(dt=0.0), "dt must be a positive number of s, got 0.0"),
+    (dict(dt=math.nan), "dt must be a finite number, got nan"),
+    (dict(dt=True), "dt must be a finite number, got True"),
+    (dict(kp="1"), "kp must be a finite number, got '1'"),
+    (dict(limit=-1.0), "limit must be a positive number of units of the output, got -1.0"),
+    (dict(limit=(1.0, 1.0)), "limit (low, high) needs low < high, got (1.0, 1.0)"),
+    (dict(limit=(math.nan, 1.0)), "limit (low, high) needs low < high, got (nan, 1.0)"),
+    (dict(limit=(0.0, math.nan)), "limit (low, high) needs low < high, got (0.0, nan)"),
+])
+def test_pid_bad_number_is_named_with_its_unit(kwargs, message):
+    args = dict(kp=1.0, ki=0.0, kd=0.0, dt=DT) | kwargs
+    kp, ki, kd = args.pop("kp"), args.pop("ki"), args.pop("kd")
+    with pytest.raises(ValueError) as info:
+        PID(kp, ki, kd, **args)
+    assert str(info.value) == message
+
+
 # ----------------------------------------------------------- SuccessiveLoopClosure
 VEHICLES = {"seed": VTOLParams.seed().hoverable(), "controlbook": VTOLParams.controlbook()}
 
@@ -379,6 +397,13 @@ def test_slc_applied_keeps_the_altitude_integrator_from_winding_up():
     assert np.max(runs[True].state("h")) < np.max(runs[False].state("h"))
 
 
+def test_slc_integrators_unwind_by_clamping_unless_told_otherwise():
+    p = VTOLParams.controlbook()
+    ctl = SuccessiveLoopClosure(p, design.successive_loop_closure(p), (0.0, 1.0), ki_h=1.0,
+                                ki_z=-0.01)
+    assert ctl.altitude.anti_windup == ctl.position.anti_windup == "clamp"
+
+
 def test_slc_log_and_dt_check(vehicle):
     g = design.successive_loop_closure(vehicle)
     ref = signals.stack(signals.square(1.0, period=10.0), 1.0)
@@ -404,7 +429,7 @@ def test_slc_with_noise_reads_three_outputs():
 @pytest.mark.parametrize("kwargs, match", [
     (dict(gains=(1, 2, 3)), "gains must be an SLCGains"),
     (dict(reference="up"), "reference must be a callable"),
-    (dict(params="controlbook"), "params must be a VTOLParams"),
+    (dict(params="controlbook"), r"params must be a VTOLParams \(the design vehicle\), got str$"),
     (dict(dt=-0.01), "dt must be a positive"),
 ])
 def test_slc_bad_input(kwargs, match):

@@ -27,6 +27,8 @@ from vtolbook.controllers import (
     ObserverFeedback,
     StateFeedback,
     SuccessiveLoopClosure,
+    _ConstantPair,
+    _StateSpaceVTOL,
 )
 from vtolbook.forces import float_mixer, force_torque, rotor_forces
 
@@ -157,12 +159,14 @@ def test_every_reference_form_flies_the_same_both_ways(reference):
 def test_a_reference_of_three_signals_fails_both_ways_alike():
     ref = signals.stack(1.0, 2.0, 3.0)
     errors = []
-    for ctl in (SuccessiveLoopClosure(P, GAINS, ref),
-                Contract(SuccessiveLoopClosure(P, GAINS, ref))):
+    fast, plain = SuccessiveLoopClosure(P, GAINS, ref), SuccessiveLoopClosure(P, GAINS, ref)
+    for ctl in (fast, Contract(plain)):
         with pytest.raises(ValueError) as info:
             simulate(P, ctl, 1.0)
         errors.append(str(info.value))
     assert errors[0] == errors[1]
+    # the fast path failed in its first command and still wrote its state back
+    assert fast.log() == plain.log()
 
 
 # ------------------------------------------------------------ state-space controllers
@@ -382,6 +386,28 @@ def test_unstable_state_feedback_diverges_at_the_same_time_both_ways(scale, mess
     assert message in str(error)
 
 
+@pytest.mark.parametrize("F, tau", [(1e9, 0.0), (-1e9, 0.0), (0.0, 1e9), (0.0, -1e9)])
+@pytest.mark.parametrize("kind", ["StateFeedback", "ObserverFeedback"])
+def test_a_command_of_exactly_the_limit_is_a_divergence_both_ways(kind, F, tau):
+    # zero gains and unit reference gains: the reference is the command, F = F_e + h_r
+    h_r = F - P.hover_force
+    assert P.hover_force + h_r == F and P.hover_torque + tau == tau
+    zeros = dict(K_lon=np.zeros((1, 2)), K_lat=np.zeros((1, 4)), reference=(tau, h_r),
+                 kr_lon=1.0, kr_lat=1.0)
+    if kind == "StateFeedback":
+        def make():
+            return StateFeedback(P, **zeros)
+    else:
+        def make():
+            return ObserverFeedback(P, L_lon=D.L_lon, L_lat=D.L_lat, **zeros)
+    errors = []
+    for ctl in (make(), Contract(make())):
+        with pytest.raises(SimulationDiverged, match=f"^{kind} diverged at t = 0.000 s") as info:
+            simulate(P, ctl, 0.05)
+        errors.append(str(info.value))
+    assert errors[0] == errors[1]
+
+
 def test_a_non_finite_command_is_refused_the_same_both_ways():
     huge = dataclasses.replace(GAINS, kp_theta=1e308)  # the pitch PID has no limits
     errors = []
@@ -564,6 +590,73 @@ def test_a_pid_subclass_is_flown_through_its_update():
 def test_a_subclass_that_overrides_nothing_flies_the_fast_path():
     assert Renamed(P, GAINS, HARD)._flight([0.0, 0.01], True, True) is not None
     fly_both(lambda: Renamed(P, GAINS, HARD))
+
+
+class LimitedThrust(StateFeedback):
+    """Overrides only ``_finish``, which the fast path reproduces too."""
+
+    def _finish(self, t, y, F_tilde, tau_tilde, z_r, h_r):
+        return super()._finish(t, y, min(F_tilde, 1.0), tau_tilde, z_r, h_r)
+
+
+def test_a_subclass_that_overrides_a_helper_of_the_call_flies_its_methods():
+    ctl = LimitedThrust(P, D.K_lon, D.K_lat, (0.0, 3.0))
+    assert ctl._flight([0.0, 0.01], True, True) is None
+    F = simulate(P, ctl, 0.03).log["F"]
+    assert F.max() == P.hover_force + 1.0  # the climb's thrust, limited by the override
+
+
+#: Every controller kind and option (as ``make(reference)``), for the tests below.
+FAST_KINDS = {
+    **{f"SuccessiveLoopClosure, {name}":
+       (lambda ref, o=options: SuccessiveLoopClosure(P, GAINS, ref, **o))
+       for name, options in SLC_OPTIONS.items()},
+    **SS_KINDS,
+    "StateFeedback, altitude integrator": lambda ref: StateFeedback(
+        P, D.KI_lon, D.K_lat, ref, ki_lon=D.ki_lon),
+}
+
+
+def fail(*args, **kwargs):
+    raise AssertionError("a fast path called a controller's per-sample method or its reference")
+
+
+@pytest.mark.parametrize("kind", FAST_KINDS)
+def test_every_controller_kind_flies_its_fast_path(kind, monkeypatch):
+    """Each kind and option flies by its ``_flight``, the reference sampled before the flight.
+
+    With the per-sample methods and the reference's calls made to fail, a fast path that
+    gave up (returned None) or called the reference at each sample would fail here; the
+    other tests of this file hold the fast path to the same numbers as the plain one.
+    """
+    make = FAST_KINDS[kind]
+    times = [0.0, 0.01, 0.02, 0.03]
+    expected = HARD(np.array(times))  # before its calls fail
+    for cls, name in ((SuccessiveLoopClosure, "__call__"), (SuccessiveLoopClosure, "applied"),
+                      (_StateSpaceVTOL, "_finish"), (_StateSpaceVTOL, "_observe"),
+                      (_StateSpaceVTOL, "applied"), (signals.Stack, "__call__"),
+                      (_ConstantPair, "__call__")):
+        monkeypatch.setattr(cls, name, fail)
+    noises = [None] if "StateFeedback" in kind else [None, (0.01, 0.01, 0.001)]
+    for noise in noises:
+        for reference, r in (((0.5, 1.0), [(0.5, 1.0)] * 4), (HARD, expected)):
+            res = simulate(P, make(reference), times[-1], noise=noise, rng=0)
+            np.testing.assert_array_equal(np.c_[res.log["z_r"], res.log["h_r"]], r)
+
+
+@pytest.mark.parametrize("kind", ["StateFeedback", "ObserverFeedback"])
+def test_a_called_reference_flies_the_same_both_ways(kind):
+    # numpy floats and ints, converted to floats as the call converts them
+    fast, *_ = fly_both(lambda: SS_KINDS[kind](
+        lambda t: (np.float64(0.1 * t), 1 if t > 0.025 else 0)), t_final=0.05)
+    np.testing.assert_array_equal(fast.log["h_r"], [0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
+
+
+def test_an_altitude_integrator_alone_unwinds_the_same_both_ways():
+    fast, _, a, b = fly_both(lambda: FAST_KINDS["StateFeedback, altitude integrator"](
+        (0.0, 10.0)), t_final=0.5)
+    assert fast.saturated.any()  # the climb saturates the rotors: the integrator unwinds
+    assert_same_state_space_state(a, b)
 
 
 # ------------------------------------------------------------ small fleets, one by one

@@ -410,6 +410,48 @@ def test_bad_input(make, match):
         make(Design(VTOLParams.controlbook()))
 
 
+P = VTOLParams.controlbook()
+#: Gains of the right shapes (no design: the checks below fail before they would matter).
+ROW_LON, ROW_LAT, L_DIST_LON = [[1.0, 1.0]], [[1.0, 1.0, 1.0, 1.0]], [[1.0], [1.0], [1.0]]
+
+
+@pytest.mark.parametrize("K_lon, message", [
+    (["a", "b"], "K_lon must be a real row of 2 gains, got ['a', 'b']"),
+    ([[1.0], [2.0]], "K_lon must have shape (1, 2), got (2, 1)"),
+    ([[[1.0, 2.0]]], "K_lon must have shape (1, 2), got (1, 1, 2)"),
+    ([1.0, 2.0, 3.0], "K_lon must have shape (1, 2), got (3,) (it looks like an augmented "
+                      "[K, k_I]: pass K and k_I separately)"),
+    ([1.0, 2.0, 3.0, 4.0], "K_lon must have shape (1, 2), got (4,)"),
+    ([1.0, np.nan], f"K_lon has non-finite entries: {np.array([1.0, np.nan])}"),
+])
+def test_a_bad_gain_row_is_named_with_its_shape(K_lon, message):
+    with pytest.raises(ValueError) as info:
+        StateFeedback(P, K_lon, ROW_LAT, (0, 0))
+    assert str(info.value) == message
+
+
+@pytest.mark.parametrize("E, message", [
+    (dict(E_lon="wind"), "E_lon must be 'input' or a column of 2 numbers, got 'wind'"),
+    (dict(E_lat="gale"), "E_lat must be 'input', 'wind' or a column of 4 numbers, got 'gale'"),
+    (dict(E_lon=["a", "b"]), "E_lon must be 2 finite numbers, got ['a', 'b']"),
+    (dict(E_lon=[1.0, 2.0, 3.0]), "E_lon must be 2 finite numbers, got [1.0, 2.0, 3.0]"),
+    (dict(E_lat=[0.0, 0.0, np.inf, 0.0]),
+     "E_lat must be 4 finite numbers, got [0.0, 0.0, inf, 0.0]"),
+])
+def test_a_bad_disturbance_input_is_named(E, message):
+    with pytest.raises(ValueError) as info:
+        DisturbanceObserverFeedback(P, ROW_LON, ROW_LAT, L_DIST_LON, None, (0, 0), **E)
+    assert str(info.value) == message
+
+
+@pytest.mark.parametrize("kind", [StateFeedback, ObserverFeedback, DisturbanceObserverFeedback])
+def test_a_bad_sample_period_is_named(kind):
+    gains = (ROW_LON, ROW_LAT) if kind is StateFeedback else (ROW_LON, ROW_LAT, None, None)
+    with pytest.raises(ValueError) as info:
+        kind(P, *gains, (0, 0), dt=0.0)
+    assert str(info.value) == "dt must be a positive number of s, got 0.0"
+
+
 def test_reset_restarts_the_estimate():
     d = Design(VTOLParams.controlbook())
     ctl = ObserverFeedback(d.p, d.K_lon, d.K_lat, d.L_lon, d.L_lat, (1.0, 1.0),

@@ -59,13 +59,13 @@ The PID (Beard et al., *Introduction to Feedback Control using Design Studies*, 
 from __future__ import annotations
 
 import functools
-import itertools
 import math
 import operator
 
 import numpy as np
 
 from vtolbook.design import SLCGains, slc_gain_values
+from vtolbook.dynamics import _rows_array
 from vtolbook.forces import float_mixer, force_torque, rotor_forces
 from vtolbook.params import VTOLParams
 from vtolbook.signals import Stack
@@ -108,7 +108,7 @@ def _limits(limit) -> tuple[float, float]:
     except (TypeError, ValueError):
         raise ValueError(f"limit must be None, a positive number (for +-limit) or a pair "
                          f"(low, high), got {limit!r}") from None
-    if math.isnan(low) or math.isnan(high) or not low < high:
+    if not low < high:  # also catches NaN
         raise ValueError(f"limit (low, high) needs low < high, got {limit!r}")
     return low, high
 
@@ -390,15 +390,13 @@ class _Flight:
 
     __slots__ = ("command", "applied", "log_row", "keys", "close", "reads_outputs_only")
 
-    def __init__(self, command, applied, log_row, keys, close, reads_outputs_only):
+    def __init__(self, command, applied, log_row, keys, close, reads_outputs_only=False):
         self.command, self.applied, self.log_row = command, applied, log_row
         self.keys, self.close, self.reads_outputs_only = keys, close, reads_outputs_only
 
     def log_arrays(self, rows: list[tuple]) -> dict[str, np.ndarray]:
         """Return :attr:`SimResult.log`: one array per key, the samples along axis 0."""
-        width = sum(w for _, w in self.keys)
-        table = np.fromiter(itertools.chain.from_iterable(rows), dtype=float,
-                            count=width * len(rows)).reshape(len(rows), width)
+        table = _rows_array(rows, sum(w for _, w in self.keys))
         out, j = {}, 0
         for key, w in self.keys:
             out[key] = table[:, j].copy() if w == 1 else table[:, j:j + w].copy()
@@ -469,7 +467,6 @@ class SuccessiveLoopClosure:
                  derivative_of: str = "measurement"):
         self.params = _check_params(params)
         g = slc_gain_values(gains)
-        self.gains = gains
         self.reference = _reference_pair(reference)
         self.dt = _positive("dt", dt)
         self.F_e = params.hover_force
@@ -623,7 +620,7 @@ def _gain_row(name: str, K, n: int) -> tuple[float, ...]:
         raise ValueError(f"{name} must have shape (1, {n}), got {arr.shape}{hint}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} has non-finite entries: {arr}")
-    return tuple(float(v) for v in arr.reshape(-1))
+    return tuple(arr.ravel().tolist())
 
 
 def _neg_dot(K: tuple[float, ...], x) -> float:
@@ -835,7 +832,7 @@ class _StateSpaceVTOL:
 
     def __init__(self, params, K_lon, K_lat, reference, *, L_lon=None, L_lat=None,
                  kr_lon=None, kr_lat=None, ki_lon=None, ki_lat=None, E_lon=None, E_lat=None,
-                 xhat0=None, dt=0.01, anti_windup=True):
+                 xhat0=None, dt, anti_windup):
         self.params = _check_params(params)
         self.reference = _reference_pair(reference)
         self.dt = _positive("dt", dt)
@@ -843,34 +840,34 @@ class _StateSpaceVTOL:
         self.tau_e = params.hover_torque
         common = dict(dt=self.dt, anti_windup=anti_windup, disturbance=self._disturbance)
         self.lon = _Loop(params, "lon", K_lon, kr=kr_lon, ki=ki_lon, L=L_lon,
-                         E=self._disturbance_input("lon", E_lon, params), **common)
+                         E=self._disturbance_input("lon", E_lon), **common)
         self.lat = _Loop(params, "lat", K_lat, kr=kr_lat, ki=ki_lat, L=L_lat,
-                         E=self._disturbance_input("lat", E_lat, params), **common)
+                         E=self._disturbance_input("lat", E_lat), **common)
         if self._observer:
             self._build_observer(xhat0)
         self.reset()
 
-    def _disturbance_input(self, key: str, E, params: VTOLParams):
-        """Return the column ``E`` of a loop's disturbance (None: the input, ``E = B``)."""
-        if E is None:
-            return None
-        if not self._disturbance:
-            raise ValueError(f"E_{key} only applies to DisturbanceObserverFeedback")
-        if isinstance(E, str) and E == "input":
+    def _disturbance_input(self, key: str, E):
+        """Return the column ``E`` of a loop's disturbance (None: the input, ``E = B``).
+
+        Only :class:`DisturbanceObserverFeedback` takes ``E_lon`` and ``E_lat``; the other
+        controllers pass None.
+        """
+        if E is None or (isinstance(E, str) and E == "input"):
             return None
         n = 2 if key == "lon" else 4
         if isinstance(E, str):
             if key == "lat" and E == "wind":
                 col = np.zeros((4, 1))
-                col[2, 0] = 1.0 / params.total_mass  # a force on z in N: zddot += F_z / M
+                col[2, 0] = 1.0 / self.params.total_mass  # a force on z in N: zddot += F_z / M
                 return col
-            raise ValueError(f"E_{key} must be 'input', " + ("'wind', " if key == "lat" else "")
-                             + f"or a column of {n} numbers, got {E!r}")
+            kinds = "'input', 'wind'" if key == "lat" else "'input'"
+            raise ValueError(f"E_{key} must be {kinds} or a column of {n} numbers, got {E!r}")
         try:
-            arr = np.asarray(E, dtype=float).reshape(-1, 1)
+            arr = np.asarray(E, dtype=float).reshape(n, 1)
         except (TypeError, ValueError):
             raise ValueError(f"E_{key} must be {n} finite numbers, got {E!r}") from None
-        if arr.shape != (n, 1) or not np.all(np.isfinite(arr)):
+        if not np.all(np.isfinite(arr)):
             raise ValueError(f"E_{key} must be {n} finite numbers, got {E!r}")
         return arr
 
@@ -1018,12 +1015,13 @@ class _StateSpaceVTOL:
         lim = _COMMAND_LIMIT
         last, u_prev = self._last, self._u
         if observer:
-            G, N, nl, array = self._G, self._N, self._nl, np.array
+            G, N, array = self._G, self._N, np.array
             xi, first, fb = self._xi, self._first, self._fb
 
         def state_feedback(i, z, h, th, zd, hd, thd):
-            # StateFeedback.__call__ and _finish
-            nonlocal last, u_prev
+            # StateFeedback.__call__ and _finish (but for _finish's _u, which the applied()
+            # simulate calls after every command sets first)
+            nonlocal last
             if samples is None:
                 z_r, h_r = map(float, reference(times[i]))
             else:
@@ -1035,13 +1033,13 @@ class _StateSpaceVTOL:
             if not (-lim < F < lim and -lim < tau < lim):  # also catches NaN
                 self._diverged(times[i], (z, h, th, zd, hd, thd), F, tau)
             last = (z_r, h_r, F, tau)
-            u_prev = (F_tilde, tau_tilde)
             return rotor_forces(F, tau)
 
         def observer_feedback(i, z, h, th, *velocities):
             # ObserverFeedback.__call__, _observe and _finish (the velocities, if measured,
-            # only for the error message, as the call reports what it was given)
-            nonlocal xi, first, fb, last, u_prev
+            # only for the error message, as the call reports what it was given; _finish's
+            # _u is left to the applied() simulate calls after every command)
+            nonlocal xi, first, fb, last
             if samples is None:
                 z_r, h_r = map(float, reference(times[i]))
             else:
@@ -1059,13 +1057,14 @@ class _StateSpaceVTOL:
             if not (-lim < F < lim and -lim < tau < lim):  # also catches NaN
                 self._diverged(times[i], (z, h, th, *velocities), F, tau)
             last = (z_r, h_r, F, tau)
-            u_prev = (F_tilde, tau_tilde)
             return rotor_forces(F, tau)
 
+        # tau - tau_e is tau to the bit: a state-space controller refuses unequal rotor
+        # masses, so its tau_e = (m_r - m_l) g d is 0.0 (applied() subtracts it all the same)
         def applied(i, u):
             nonlocal u_prev
-            F, tau = force_torque(*u)
-            F_tilde, tau_tilde = F - F_e, tau - tau_e
+            F, tau_tilde = force_torque(*u)
+            F_tilde = F - F_e
             u_prev = (F_tilde, tau_tilde)
             if lon_applied is not None:
                 lon_applied(F_tilde)
@@ -1088,29 +1087,29 @@ class _StateSpaceVTOL:
             keys += (("xhat", 6),)
 
             def log_row():
-                return (*last, lon_integrator(), lat_integrator(),
-                        xi[nl], xi[0], xi[nl + 1], xi[nl + 2], xi[1], xi[nl + 3])
+                h, hd, z, th, zd, thd = xi
+                return (*last, lon_integrator(), lat_integrator(), z, h, th, zd, hd, thd)
         else:
             keys += (("xhat", 6), ("dhat", 2))
 
             def log_row():
-                return (*last, lon_integrator(), lat_integrator(),
-                        xi[nl], xi[0], xi[nl + 1], xi[nl + 2], xi[1], xi[nl + 3],
-                        xi[2], xi[nl + 4])
+                h, hd, d_lon, z, th, zd, thd, d_lat = xi
+                return (*last, lon_integrator(), lat_integrator(), z, h, th, zd, hd, thd,
+                        d_lon, d_lat)
 
         def close():
             lon_save()
             lat_save()
             if last_applied is not None:
                 F, tau = force_torque(*last_applied)
-                self._last, self._u = last, (F - F_e, tau - tau_e)
+                self._last, self._u = last, (F - F_e, tau)  # tau_e is 0.0, as in applied
             else:
                 self._last, self._u = last, u_prev
             if observer:
                 self._xi, self._first, self._fb = xi, first, fb
 
         return _Flight(observer_feedback if observer else state_feedback, applied, log_row,
-                       keys, close, reads_outputs_only=False)
+                       keys, close)
 
     def batch(self, n: int):
         """Return a twin that flies ``n`` vehicles at once (for :func:`vtolbook.simulate_fleet`).
