@@ -91,6 +91,10 @@ def test_reference_is_recorded():
     res = simulate(p, lambda t, x: p.hover_rotor_forces, 1.0, reference=lambda t: (t, 2 * t))
     assert res.r.shape == (len(res.t), 2)
     np.testing.assert_allclose(res.r[:, 1], 2 * res.t)
+    # a scalar reference is one column, of floats even when it gives integers
+    res = simulate(p, off, 0.05, reference=lambda t: 3 if t > 0.015 else 0)
+    assert res.r.dtype == np.float64
+    np.testing.assert_array_equal(res.r, [[0.0], [0.0], [3.0], [3.0], [3.0], [3.0]])
 
 
 def test_force_torque_of_result():
@@ -127,10 +131,59 @@ def test_bad_controller_output():
     (dict(t_final=0.01, dt=0.1), "longer than"),
     (dict(t_final=1.0, x0=[0, 0, 0]), "x0"),
     (dict(t_final=1.0, x0=[0, 0, np.nan, 0, 0, 0]), "x0"),
+    # not numbers: the same message, not numpy's
+    (dict(t_final=1.0, x0=["up", 0, 0, 0, 0, 0]),
+     r"^x0 must be 6 finite numbers \(z, h, theta, zdot, hdot, thetadot\), got \['up', 0"),
+    (dict(t_final=1.0, x0=[1j, 0, 0, 0, 0, 0]), r"^x0 must be 6 finite numbers .*, got \[1j, 0"),
 ])
 def test_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         simulate(VTOLParams.controlbook(), off, **kwargs)
+
+
+def test_x0_may_be_a_column():
+    p = VTOLParams.controlbook()
+    x0 = [0.5, 1.0, 0.1, 0.0, 0.2, 0.0]
+    column = simulate(p, off, 0.05, x0=np.array(x0)[:, None])
+    np.testing.assert_array_equal(column.x, simulate(p, off, 0.05, x0=x0).x)
+
+
+@pytest.mark.parametrize("u", [(-math.inf, 1.0), (math.inf, 1.0), (1.0, -math.inf),
+                               (1.0, math.inf), (math.nan, 1.0), (1.0, math.nan)])
+def test_non_finite_rotor_forces_are_refused_at_the_sample(u):
+    p = VTOLParams.controlbook()
+
+    def late(t, x):  # finite until the third sample
+        return u if t > 0.015 else p.hover_rotor_forces
+
+    with pytest.raises(ValueError, match=rf"^the controller returned non-finite rotor forces "
+                       rf"\({re.escape(str(u[0]))}, {re.escape(str(u[1]))}\) at t = 0\.020 s$"):
+        simulate(p, late, 0.1)
+
+
+def test_a_command_within_the_limits_is_applied_to_the_bit():
+    """Clipping changes only forces outside [0, f_max]: -0.0 and f_max are applied as given."""
+    p = VTOLParams.controlbook()
+    res = simulate(p, lambda t, x: (-0.0, p.f_max) if t < 0.015 else (p.f_max, -0.0), 0.05)
+    assert res.u.tobytes() == res.u_cmd.tobytes()
+    assert np.signbit(res.u[0, 0]) and np.signbit(res.u[-1, 1])
+
+
+def test_a_pitch_overflowing_inside_a_step_is_a_divergence():
+    # 1e308 N m: the pitch acceleration overflows, so does a stage's pitch, whose sine
+    # raises inside the step
+    p = VTOLParams.controlbook()
+    with pytest.raises(SimulationDiverged,
+                       match=r"^simulation diverged between t = 0\.000 s and t = 0\.010 s"):
+        simulate(p, off, 0.1, disturbance=(0.0, 0.0, 1e308))
+
+
+def test_the_noise_seed_defaults_to_zero():
+    p = VTOLParams.controlbook()
+    sigma = (0.01, 0.02, 0.005)
+    default = simulate(p, off, 0.05, noise=sigma)
+    np.testing.assert_array_equal(default.y, simulate(p, off, 0.05, noise=sigma, rng=0).y)
+    assert not np.array_equal(default.y, simulate(p, off, 0.05, noise=sigma, rng=1).y)
 
 
 def test_derivatives_dimension_errors_and_batching():
@@ -229,6 +282,22 @@ def test_reset_is_called_once_and_log_is_recorded():
     assert ctl.resets == 1
     np.testing.assert_array_equal(res.log["n"], np.arange(1, 7))
     assert res.log["pair"].shape == (6, 2)
+
+
+def test_a_log_that_is_not_a_dict_at_the_first_sample_is_named():
+    p = VTOLParams.controlbook()
+    calls = []
+
+    class Late:
+        def __call__(self, t, y):
+            return p.hover_rotor_forces
+
+        def log(self):  # a dict from the second sample on
+            calls.append(1)
+            return None if len(calls) == 1 else {"a": 1.0}
+
+    with pytest.raises(ValueError, match=r"^control\.log\(\) must return a dict, got None$"):
+        simulate(p, Late(), 0.05)
 
 
 def test_log_with_changing_keys_is_refused():
@@ -366,8 +435,65 @@ def test_log_values_that_do_not_stack_are_refused():
         def log(self):
             return {"a": tuple(range(next(sizes)))}
 
-    with pytest.raises(ValueError, match="do not stack"):
+    with pytest.raises(ValueError, match=r"^control\.log\(\) returned values that do not stack "
+                       r"into arrays \(each key needs numbers of the same shape at every "
+                       r"sample\)$"):
         simulate(p, Ragged(), 0.1)
+
+
+class Fast:
+    """A controller with a fast path (as vtolbook's have): simulate flies that, not the calls."""
+
+    dt = 0.01
+
+    def __init__(self, reads_outputs_only=False):
+        self.flights, self.logged, self.closed = [], 0, 0
+        self.reads_outputs_only = reads_outputs_only
+
+    def __call__(self, t, y):  # pragma: no cover - the fast path flies instead
+        raise AssertionError("flown through its __call__")
+
+    def _flight(self, times, state_measured, log):
+        self.flights.append((times, state_measured, log))
+        outer = self
+
+        class Flight:
+            reads_outputs_only = self.reads_outputs_only
+            applied = None
+
+            def command(self, i, *y):
+                return (1.0 + i, float(len(y)))
+
+            def log_row(self):
+                outer.logged += 1
+                return outer.logged
+
+            def log_arrays(self, rows):
+                return {"rows": np.array(rows, dtype=float)}
+
+            def close(self):
+                outer.closed += 1
+
+        return Flight()
+
+
+def test_simulate_flies_a_controllers_fast_path():
+    p = VTOLParams.controlbook()
+    ctl = Fast()
+    res = simulate(p, ctl, 0.03)
+    assert ctl.flights == [([0.0, 0.01, 0.02, 0.03], True, True)]
+    assert type(ctl.flights[0][1]) is bool
+    np.testing.assert_array_equal(res.u_cmd, [[1.0, 6.0], [2.0, 6.0], [3.0, 6.0], [4.0, 6.0]])
+    np.testing.assert_array_equal(res.log["rows"], [1.0, 2.0, 3.0, 4.0])
+    assert ctl.closed == 1
+    # with noise the state is not measured; without a log no row is asked for
+    ctl = Fast()
+    res = simulate(p, ctl, 0.03, noise=(0.0, 0.0, 0.0), log=False)
+    assert ctl.flights[0][1:] == (False, False) and type(ctl.flights[0][1]) is bool
+    assert ctl.logged == 0 and res.log == {}
+    np.testing.assert_array_equal(res.u_cmd[:, 1], 3.0)  # the three outputs
+    res = simulate(p, Fast(reads_outputs_only=True), 0.03)
+    np.testing.assert_array_equal(res.u_cmd[:, 1], 3.0)
 
 
 def test_noise_and_disturbance_may_be_columns():

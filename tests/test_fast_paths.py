@@ -711,6 +711,7 @@ def test_a_contract_log_must_be_a_new_dict_at_every_sample():
         def log(self):
             return entry
 
-    with pytest.raises(ValueError, match="returned the same dict object twice"):
+    with pytest.raises(ValueError, match=r"^control\.log\(\) returned the same dict object "
+                       r"twice; it must return a new dict at every sample$"):
         simulate(P, Lazy(), 0.05)
     assert simulate(P, Lazy(), 0.05, log=False).log == {}

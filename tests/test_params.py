@@ -183,3 +183,11 @@ def test_a_light_vehicle_can_hover():
     p = VTOLParams(mc=0.1, Jc=1e-5, mr=0.01, ml=0.01, d=0.05, mu=0.01, g=9.81, f_max=1.0)
     assert max(p.hover_rotor_forces) < 1.0
     assert p.can_hover
+
+
+def test_is_symmetric_tolerates_rounding_only():
+    # the rotor masses agree to 1e-12 relative (a rounding of the same number), not to 1e-9
+    p = VTOLParams.controlbook()
+    assert p.is_symmetric
+    assert p.replace(mr=p.ml * (1 + 1e-13)).is_symmetric
+    assert not p.replace(mr=p.ml * (1 + 1e-10)).is_symmetric

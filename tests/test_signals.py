@@ -84,6 +84,12 @@ def test_stack():
     assert arr.shape == (T.size, 2)
     np.testing.assert_allclose(arr[:, 1], 5.0)
     assert len(r) == 2
+    # times of any shape: the signals along a last axis, each as it is called alone
+    grid = np.array([[0.0, 6.0, 12.0], [1.0, 7.0, 13.0]])
+    both = r(grid)
+    assert both.shape == (2, 3, 2)
+    np.testing.assert_array_equal(both[..., 0], r.signals[0](grid))
+    np.testing.assert_array_equal(both[..., 1], 5.0)
 
 
 @pytest.mark.parametrize("call, match", [

@@ -280,4 +280,4 @@ class VTOLParams:
     @property
     def is_symmetric(self) -> bool:
         """Whether the two rotors have equal mass (the longitudinal/lateral split is exact)."""
-        return math.isclose(self.ml, self.mr, rel_tol=1e-12, abs_tol=0.0)
+        return math.isclose(self.ml, self.mr, rel_tol=1e-12)  # abs_tol 0 (the default)
