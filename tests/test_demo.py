@@ -200,6 +200,20 @@ def test_static_panel_shows_settings_and_figures():
     assert "<script" not in html
 
 
+def test_an_image_that_shows_a_data_url_is_that_image():
+    # Panels send their figure as a data: URL (Image format "url"): its bytes are the URL.
+    def url_image(url):
+        return {"u": {"model_name": "ImageModel", "state": {"format": "url"},
+                      "buffers": [{"path": ["value"], "encoding": "base64",
+                                   "data": base64.b64encode(url.encode()).decode()}]}}
+
+    html = render_widget("u", url_image(f"data:image/png;base64,{PNG}"))
+    assert f'src="data:image/png;base64,{PNG}"' in html
+    for elsewhere in ("https://example.org/fig.png", "data:text/html;base64,PHA+"):
+        html = render_widget("u", url_image(elsewhere))
+        assert "<img" not in html and "needs a kernel" in html
+
+
 def test_static_panel_of_a_missing_model_says_so():
     assert "needs a kernel" in static_panel("nope", widget_state())
     assert render_widget("st", widget_state()) == ""

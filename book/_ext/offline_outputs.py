@@ -159,6 +159,18 @@ def _img(mime: str, base64_data: str) -> str:
     return f'<img class="vtolbook-static-figure" src="{src}" alt="figure">'
 
 
+def _url_img(url: str) -> str:
+    """Return an image widget's URL as an <img> if it is an image's base64 ``data:`` URL.
+
+    Any other URL would be a request to load from elsewhere, which the offline book does
+    not make: such an image becomes a note that it needs a kernel.
+    """
+    match = re.fullmatch(r"data:(image/[a-z+]+);base64,([A-Za-z0-9+/=]+)", url)
+    if match is None:
+        return "<p>(This figure needs a kernel.)</p>"
+    return _img(match[1], match[2])
+
+
 def _div(inner_html: str) -> str:
     return f'<div class="vtolbook-static-html">{inner_html}</div>'
 
@@ -261,6 +273,8 @@ def render_widget(model_id: str, state: dict, frames: dict | None = None,
         if not data:
             return ""
         fmt = re.sub(r"[^a-z+]", "", str(values.get("format", "png")).lower()) or "png"
+        if fmt == "url":  # the value is the URL itself (a panel sends a data: URL)
+            return _url_img(base64.b64decode(data).decode("ascii", "replace"))
         mime = "image/svg+xml" if fmt == "svg+xml" else f"image/{fmt}"
         return _img(mime, data)
     if name in ("HTMLModel", "HTMLMathModel"):
