@@ -214,6 +214,28 @@ def test_an_image_that_shows_a_data_url_is_that_image():
         assert "<img" not in html and "needs a kernel" in html
 
 
+def test_a_real_panel_reads_in_the_static_book():
+    # The panel's own widget state as a notebook saves it, rendered as the book renders it:
+    # what the book shows must follow however vtolbook.widgets sends its figure.
+    import ipywidgets as widgets
+    import matplotlib.pyplot as plt
+    from ipywidgets.embed import dependency_state
+
+    from vtolbook.widgets import image_bytes, panel
+
+    def draw(height):
+        fig, ax = plt.subplots()
+        ax.plot([0, 1], [0, height])
+        return fig
+
+    shown = panel(draw, height=widgets.FloatSlider(value=1.0, min=0.0, max=2.0))
+    html = static_panel(shown.model_id, dependency_state(shown))
+    sources = re.findall(r'<img class="vtolbook-static-figure" src="([^"]+)"', html)
+    png = base64.b64encode(image_bytes(shown.image)).decode("ascii")
+    assert sources == [f"data:image/png;base64,{png}"]
+    plt.close("all")
+
+
 def test_static_panel_of_a_missing_model_says_so():
     assert "needs a kernel" in static_panel("nope", widget_state())
     assert render_widget("st", widget_state()) == ""
