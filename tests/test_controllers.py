@@ -94,13 +94,17 @@ def test_asymmetric_limits():
     assert PID(1.0, 0, 0, dt=DT, limit=2.0).limit == (-2.0, 2.0)
 
 
+@pytest.mark.parametrize("derivative_of", ["measurement", "error"])
 @pytest.mark.parametrize("limit", [None, (0.0, 10.0), (-math.inf, 0.5), (-0.5, math.inf)])
-def test_pid_repr_rebuilds_the_pid(limit):
+def test_pid_repr_rebuilds_the_pid(limit, derivative_of):
     """``repr`` is the constructor call: evaluated, it gives a PID with the same output; the
-    limit appears only when there is one (either side finite)."""
-    pid = PID(2.5, 0.75, 0.125, dt=DT, sigma=0.05, limit=limit, anti_windup="clamp")
+    limit appears only when there is one (either side finite), ``derivative_of`` only when
+    it is not the default."""
+    pid = PID(2.5, 0.75, 0.125, dt=DT, sigma=0.05, limit=limit, anti_windup="clamp",
+              derivative_of=derivative_of)
     text = repr(pid)
     assert ("limit=" in text) == (limit is not None)
+    assert ("derivative_of=" in text) == (derivative_of == "error")
     rebuilt = eval(text, {"PID": PID, "inf": math.inf})
     assert repr(rebuilt) == text
     r = np.sin(np.arange(200) * DT * 3.0)
@@ -232,13 +236,17 @@ def test_applied_equal_up_to_rounding_changes_nothing():
 def test_reset():
     pid = PID(1.0, 1.0, 1.0, dt=DT)
     first = [pid.update(1.0, 0.1 * k) for k in range(20)]
+    assert pid.derivative != 0.0 and pid.integrator != 0.0
     pid.reset()
+    assert pid.derivative == 0.0 and pid.integrator == 0.0
     again = [pid.update(1.0, 0.1 * k) for k in range(20)]
     assert first == again
 
 
 @pytest.mark.parametrize("kwargs, match", [
     (dict(kp=math.nan), "kp must be a finite"),
+    (dict(ki=math.inf), "ki must be a finite"),
+    (dict(kd="1"), "kd must be a finite"),
     (dict(dt=0.0), "dt must be a positive"),
     (dict(sigma=-0.1), "sigma must be a positive"),
     (dict(limit=-1.0), "limit must be a positive"),
@@ -251,6 +259,59 @@ def test_pid_bad_input(kwargs, match):
     kp, ki, kd = args.pop("kp"), args.pop("ki"), args.pop("kd")
     with pytest.raises(ValueError, match=match):
         PID(kp, ki, kd, **args)
+
+
+def test_the_default_dirty_derivative_time_constant_is_50_ms():
+    pid = PID(0.0, 0.0, 1.0, dt=DT)
+    assert pid.sigma == 0.05  # as documented
+    y = np.arange(30) * DT  # a unit ramp: the estimate rises as 1 - a1^k, a1 from sigma
+    np.testing.assert_array_equal(run_pid(pid, 0 * y, y),
+                                  run_pid(PID(0.0, 0.0, 1.0, dt=DT, sigma=0.05), 0 * y, y))
+
+
+def _pid_paths(pid, fast):
+    """``(update, applied, integrator)`` of a PID: its methods, or its fast path's closures."""
+    if fast:
+        update, applied, integrator, _ = pid._stepper()
+        return update, applied, integrator
+    return pid.update, pid.applied, lambda: pid.integrator
+
+
+@pytest.mark.parametrize("fast", [False, True], ids=["methods", "stepper"])
+@pytest.mark.parametrize("scheme", ["clamp", "back-calculation"])
+def test_anti_windup_ignores_an_excess_within_rounding_and_acts_beyond_it(scheme, fast):
+    """``applied`` treats ``|u_unsat - u| <= 1e-9 (1 + |u|)`` as rounding (nothing to undo);
+    beyond it the anti-windup acts: clamping undoes the sample's integration,
+    back-calculation sets the integrator that makes the output ``u``."""
+    for kp, r, share, acts in [(1000.0, 0.01, 0.5, False),  # |u| near 10: 0.5 tolerance
+                               (1.0, 1e-3, 1.5, True)]:     # |u| near 0: 1.5 tolerances
+        pid = PID(kp, 1.0, 0.0, dt=DT, anti_windup=scheme)
+        update, applied, integrator = _pid_paths(pid, fast)
+        update(r, 0.0)
+        u = update(r, 0.0)  # the second sample integrates dI = DT r
+        held = integrator()
+        assert held == pytest.approx(DT * r, rel=1e-12)
+        u_applied = u - share * 1e-9 * (1.0 + abs(u))
+        applied(u_applied)
+        if not acts:
+            assert integrator() == held
+        elif scheme == "clamp":
+            assert integrator() == 0.0  # this sample's integration undone
+        else:
+            assert kp * r + integrator() == pytest.approx(u_applied, rel=0, abs=1e-15)
+            assert integrator() != held
+
+
+@pytest.mark.parametrize("fast", [False, True], ids=["methods", "stepper"])
+def test_an_excess_of_exactly_the_rounding_tolerance_changes_nothing(fast):
+    # u_unsat = 1e-9 exactly, applied 0.0: the excess 1e-9 equals 1e-9 (1 + 0) to the bit
+    pid = PID(1.0, 1.0, 0.0, dt=DT, anti_windup="back-calculation")
+    update, applied, integrator = _pid_paths(pid, fast)
+    assert update(1e-9, 0.0) == 1e-9
+    applied(0.0)
+    assert integrator() == 0.0
+    applied(-1e-12)  # just beyond: back-calculation makes the output -1e-12
+    assert integrator() == pytest.approx(-1e-12 - 1e-9, rel=1e-12)
 
 
 # ----------------------------------------------------------- SuccessiveLoopClosure

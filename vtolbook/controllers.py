@@ -126,8 +126,8 @@ class PID:
     dt : float
         Sample period ``T_s``, s.
     sigma : float, optional
-        Time constant of the dirty derivative ``s / (sigma s + 1)``, s; about a tenth of
-        the loop's rise time. With ``sigma < dt / 2`` the discrete filter's pole is
+        Time constant of the dirty derivative ``s / (sigma s + 1)``, s (0.05 s by default);
+        about a tenth of the loop's rise time. With ``sigma < dt / 2`` the discrete filter's pole is
         negative and the estimate alternates in sign from sample to sample.
     limit : float or (float, float), optional
         Output limits: ``L`` for ``[-L, L]`` or ``(low, high)``; none by default.
@@ -323,8 +323,10 @@ class PID:
     def __repr__(self) -> str:
         lim = "" if self.low == -math.inf and self.high == math.inf else \
             f", limit=({self.low:g}, {self.high:g})"
+        on = "" if self.derivative_of == "measurement" else \
+            f", derivative_of={self.derivative_of!r}"
         return (f"PID(kp={self.kp:g}, ki={self.ki:g}, kd={self.kd:g}, dt={self.dt:g}, "
-                f"sigma={self.sigma:g}{lim}, anti_windup={self.anti_windup!r})")
+                f"sigma={self.sigma:g}{lim}, anti_windup={self.anti_windup!r}{on})")
 
 
 def _reference_pair(reference):
@@ -645,11 +647,17 @@ def _hold_discretization(A: np.ndarray, G: np.ndarray, dt: float) -> np.ndarray:
     ``Phi = e^{A dt}``, ``Gamma = int_0^dt e^{A s} ds G``, from one matrix exponential of
     the block matrix ``[[A, G], [0, 0]] dt`` (Van Loan).
     """
-    n, m = A.shape[0], G.shape[1]
+    n, m = G.shape
     block = np.zeros((n + m, n + m))
     block[:n, :n] = A
     block[:n, n:] = G
     return _expm_small(block * dt)[:n, :]
+
+
+def _squarings(X: np.ndarray) -> int:
+    """Return the fewest ``s >= 0`` with ``||X / 2^s||_inf <= 1/2`` (for :func:`_expm_small`)."""
+    norm = float(np.abs(X).sum(axis=1).max())  # the largest row sum
+    return max(0, math.ceil(math.log2(2.0 * norm))) if norm > 0.0 else 0
 
 
 def _expm_small(X: np.ndarray) -> np.ndarray:
@@ -662,10 +670,9 @@ def _expm_small(X: np.ndarray) -> np.ndarray:
     of milliseconds (measured: median 33 ms against 50 us here), and a slider panel builds
     a controller on every move.
     """
-    norm = float(np.abs(X).sum(axis=1).max())
-    squarings = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    squarings = _squarings(X)
     Y = X / 2.0**squarings
-    term = np.eye(X.shape[0])
+    term = np.eye(len(X))
     E = term.copy()
     for k in range(1, 19):
         term = term @ Y / k
@@ -683,13 +690,13 @@ class _Loop:
     first state (``h`` or ``z``).
     """
 
-    def __init__(self, params: VTOLParams, key: str, K, *, kr, ki, dt, anti_windup,
-                 L=None, E=None, disturbance: bool = False):
+    def __init__(self, params: VTOLParams, key: str, K, *, kr, ki, dt, anti_windup, L, E,
+                 disturbance: bool):
         from vtolbook.design import reference_gain
 
         model_name, self.description, self.state_index = _LOOPS[key]
         A, B, C = _loop_matrices(params, model_name)
-        n, p = A.shape[0], C.shape[0]
+        p, n = C.shape
         self.key, self.n, self.p, self.A, self.B, self.C = key, n, p, A, B, C
         self.K = _gain_row(f"K_{key}", K, n)
         self.C_r = np.eye(1, n)
@@ -707,9 +714,7 @@ class _Loop:
             self.kr = _finite(f"kr_{key}", kr)
         else:
             self.kr = reference_gain(A, B, self.C_r, np.array([self.K]))
-        self.kd = 0.0
-        self.n_obs = n
-        self.L = self.Md = None
+        self.L = self.Md = None  # set by _observer, with n_obs, A_obs, C_obs (and kd)
         if L is not None:
             self._observer(L, E, disturbance, dt)
 
@@ -724,17 +729,16 @@ class _Loop:
             ss = np.linalg.solve(np.block([[A, B], [self.C_r, np.zeros((1, 1))]]),
                                  np.vstack([-E, [[0.0]]]))
             self.kd = float(ss[n, 0]) + float(np.dot(self.K, ss[:n, 0]))
-            self.E = E
         else:
             A_o, B_o, C_o = A, B, C
-        no = A_o.shape[0]
+        no = len(A_o)
         what = f"the {self.description} {'disturbance ' if disturbance else ''}observer"
         try:
             Larr = np.asarray(L, dtype=float)
         except (TypeError, ValueError):
             raise ValueError(f"L_{self.key} must be a real ({no}, {p}) matrix, got {L!r}") from None
         if Larr.ndim == 1 and p == 1:
-            Larr = Larr.reshape(-1, 1)
+            Larr = Larr[:, np.newaxis]
         if Larr.shape != (no, p):
             raise ValueError(f"L_{self.key} must have shape ({no}, {p}) for {what} ({no} "
                              f"states, {p} output{'s' if p > 1 else ''}), got {Larr.shape}")
