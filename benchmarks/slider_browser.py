@@ -1,12 +1,13 @@
 """Slider latency in a real browser: every chapter's panels, vtolbook's panel against ``interact``.
 
 For each chapter in ``notebooks/`` that makes a slider panel (chapters 1-19; or those named
-on the command line) this starts JupyterLab on 127.0.0.1 with a token, opens the chapter in headless Debian Chromium
-(Playwright), runs all cells and presses an arrow key ``--presses`` times on the first
-slider of every panel. One latency runs from the key event's timestamp to the animation
-frame after the panel's new image has been decoded: the frame that puts the new figure on
-screen. It is measured in the page (no polling from Python), once JupyterLab has rendered
-every cell (it renders those below the screen on idle time after "Run All").
+on the command line) this starts JupyterLab on 127.0.0.1 with a token, opens the chapter in
+headless Debian Chromium (Playwright), runs all cells and presses an arrow key ``--presses``
+times on the first slider of every panel. One latency runs from the key event's timestamp
+to the animation frame after the panel's new image has been decoded: the frame that puts
+the new figure on screen. It is measured in the page (no polling from Python), once
+JupyterLab has rendered every cell (it renders those below the screen on idle time after
+"Run All").
 
 The baseline, in the same run: the same chapter with ``vtolbook.widgets.panel`` replaced by
 the naive way, ``ipywidgets.interactive(draw, auto_display)`` (what ``@interact`` does):
