@@ -361,6 +361,19 @@ def test_disturbance_callable_is_sampled_and_held():
     assert res.state("h")[-1] == pytest.approx(1.0 * 0.5**2 / (2 * p.total_mass), rel=1e-9)
 
 
+def test_derivatives_of_a_tilted_symmetric_vehicle_are_the_closed_form():
+    """Equal rotor masses: M zddot = -F sin(theta) - mu zdot, M hddot = F cos(theta) - M g,
+    J thetaddot = d (f_r - f_l), at a pitch where sin and cos are far from 0 and 1."""
+    p = VTOLParams.controlbook()
+    theta, zdot, thetadot, (f_l, f_r) = math.pi / 3, 0.5, 0.7, (3.0, 5.0)
+    xdot = derivatives(np.array([0.0, 0.0, theta, zdot, 0.0, thetadot]), np.array([f_l, f_r]), p)
+    M, F = p.total_mass, f_l + f_r
+    np.testing.assert_allclose(xdot, [zdot, 0.0, thetadot,
+                                      (-F * math.sin(theta) - p.mu * zdot) / M,
+                                      F * math.cos(theta) / M - p.g,
+                                      p.d * (f_r - f_l) / p.inertia], rtol=1e-12)
+
+
 def test_derivatives_with_disturbance():
     p = VTOLParams.controlbook()
     x = np.array([0, 0, 0.2, 0.1, 0, 0.3])

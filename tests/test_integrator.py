@@ -44,10 +44,25 @@ def _manoeuvre_u(p):
 def reference():
     """The manoeuvre's end state from an 8th-order adaptive integrator at tolerance 1e-13."""
     u = np.array(_manoeuvre_u(ASYMMETRIC))
-    sol = solve_ivp(lambda t, x: derivatives(x, u, ASYMMETRIC), (0.0, MANOEUVRE_T),
-                    MANOEUVRE_X0, method="DOP853", rtol=1e-13, atol=1e-13)
+    calls = []
+
+    def plant(t, x):
+        # the plant needs 1622 evaluations: a wrong one (e.g. F / cos(theta), singular on
+        # the way) would have the solver creep for minutes instead of failing
+        calls.append(t)
+        if len(calls) > REFERENCE_EVALUATIONS:
+            raise RuntimeError(f"the reference took more than {REFERENCE_EVALUATIONS} "
+                               f"evaluations of the plant (stuck at t = {t} s)")
+        return derivatives(x, u, ASYMMETRIC)
+
+    sol = solve_ivp(plant, (0.0, MANOEUVRE_T), MANOEUVRE_X0, method="DOP853", rtol=1e-13,
+                    atol=1e-13)
     assert sol.success
     return sol.y[:, -1]
+
+
+#: Ten times what the manoeuvre's reference takes (1622 evaluations).
+REFERENCE_EVALUATIONS = 16220
 
 
 def _end_error(dt, reference):

@@ -105,6 +105,15 @@ def test_symmetric_equations_are_report_equation_5(s, der):
     assert sp.simplify(residual) == sp.zeros(3, 1)
 
 
+def test_the_forcing_at_rest_is_thrust_weight_and_the_rotor_masses_torque(s):
+    """At rest no velocity term is left (equilibria solves these three for theta, F, tau)."""
+    M = s.mc + s.ml + s.mr
+    expected = [-s.F * sp.sin(s.theta), s.F * sp.cos(s.theta) - M * s.g,
+                s.tau + (s.ml - s.mr) * s.g * s.d * sp.cos(s.theta)]
+    residual = mechanics._forcing_at_rest()
+    assert [sp.expand(r - e) for r, e in zip(residual, expected, strict=True)] == [0, 0, 0]
+
+
 def test_equilibria(s):
     sols = mechanics.equilibria()
     thetas = sorted(float(sol[s.theta]) for sol in sols)

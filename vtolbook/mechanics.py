@@ -283,6 +283,18 @@ def substitute(expr, values: dict):
     return expr.subs(first).subs(rest)
 
 
+def _forcing_at_rest() -> sp.Matrix:
+    """Return the forcing with every velocity zero and the rotor forces through ``F``, ``tau``.
+
+    (Its own function so that a fast test checks it: a wrong one sends :func:`equilibria`'s
+    ``sympy.solve`` into trigonometric systems it takes minutes over.)
+    """
+    s = symbols()
+    rest = {v: 0 for v in s.qd}
+    u_of = {s.f_l: (s.F - s.tau / s.d) / 2, s.f_r: (s.F + s.tau / s.d) / 2}
+    return substitute(derivation().forcing, rest).subs(u_of)
+
+
 def equilibria() -> list[dict]:
     """Solve for the equilibria: every state at rest where the forcing vanishes.
 
@@ -293,10 +305,7 @@ def equilibria() -> list[dict]:
         written through ``F`` and ``tau``. ``z`` and ``h`` are free.
     """
     s = symbols()
-    d = derivation()
-    rest = {v: 0 for v in s.qd}
-    u_of = {s.f_l: (s.F - s.tau / s.d) / 2, s.f_r: (s.F + s.tau / s.d) / 2}
-    residual = substitute(d.forcing, rest).subs(u_of)
+    residual = _forcing_at_rest()
     # The horizontal equation reads -F sin(theta) = 0. Solve it for theta first (sympy's
     # joint solve gives up on the trigonometric system), then the rest for (F, tau).
     solutions = []

@@ -796,8 +796,10 @@ def _affine_fill(A: np.ndarray, e: np.ndarray, V: np.ndarray, k: int, H: int) ->
         return 0
     V[k + 1] = A @ V[k] + e
     m, Am = 1, A
-    while m < H:
+    for _ in range(H):                     # m doubles: ceil(log2 H) + 1 <= H passes
         span = min(m, H - m)
+        if not span:                                       # m == H: all filled
+            return H
         offset = V[k + m] - Am @ V[k]                      # S_m = x_{k+m} - A^m x_k
         block = V[k + m + 1:k + m + 1 + span]
         np.matmul(V[k + 1:k + 1 + span], Am.T, out=block)
@@ -807,7 +809,7 @@ def _affine_fill(A: np.ndarray, e: np.ndarray, V: np.ndarray, k: int, H: int) ->
             Am = Am @ Am
         if not np.all(np.isfinite(Am)):
             return m
-    return H
+    return H  # (not reached)
 
 
 def _clipped_loop(big, v, nxt, lo, hi, k0: int, V: np.ndarray) -> np.ndarray:
@@ -834,13 +836,15 @@ def _clipped_pieces(big, v0, u, lo, hi, steps: int) -> np.ndarray:
     V[0] = v0
     k, horizon = 0, _PIECE
     gam = big[:, nz:]
-    while k < steps:
+    for _ in range(steps):                                 # a pass moves k on by 1 or more
+        H = min(horizon, steps - k)
+        if not H:                                          # k == steps: all filled
+            break
         c = V[k, nz:]
         low, high = c < lo, c > hi
         A_P = big.copy()
         A_P[:, nz + np.flatnonzero(low | high)] = 0.0      # a clipped rotor's command is a constant
         e = u + gam @ np.where(low, lo, np.where(high, hi, 0.0))
-        H = min(horizon, steps - k)
         filled = _affine_fill(A_P, e, V, k, H)
         C = V[k + 1:k + 1 + filled, nz:]
         changed = np.flatnonzero(np.any(((C < lo) != low) | ((C > hi) != high), axis=1))
