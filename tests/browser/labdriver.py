@@ -370,13 +370,31 @@ def panel_roots(page, at_least: int = 0, timeout_s: float = 120.0) -> int:
     return n
 
 
+#: Scroll a panel into view (the whole panel if it fits the window, else its figure: what the
+#: reader watches while moving a slider), then focus a slider handle without scrolling again.
+_FOCUS_JS = """([i, j]) => {
+  const root = window.__vb.roots()[i];
+  const handle = root.querySelectorAll('.noUi-handle')[j];
+  const img = window.__vb.image(root);
+  const fits = root.getBoundingClientRect().height <= window.innerHeight;
+  (fits || !img ? root : img).scrollIntoView({block: 'nearest'});
+  handle.focus({preventScroll: true});
+}"""
+
+
 def focus_slider(page, panel: int, slider: int = 0) -> str:
-    """Focus a panel's slider handle; return the arrow key towards the farther end."""
+    """Focus a panel's slider handle, with its figure on screen; return the arrow key to press.
+
+    The panel is scrolled into view first (its figure, if the whole panel does not fit): a
+    handle scrolled into view on its own can leave the figure below the window, and a figure
+    off screen is cheaper for the browser to change than the one a reader watches. The key
+    is the arrow towards the farther end of the slider.
+    """
     page.evaluate(_TIMER_JS)
     handle = page.locator(".vtolbook-panel, .widget-interact").nth(panel).locator(
         ".noUi-handle").nth(slider)
-    handle.scroll_into_view_if_needed()
-    handle.focus()
+    handle.wait_for(state="attached")
+    page.evaluate(_FOCUS_JS, [panel, slider])
     low, now, top = (float(handle.get_attribute(a))
                      for a in ("aria-valuemin", "aria-valuenow", "aria-valuemax"))
     return "ArrowLeft" if now - low > top - now else "ArrowRight"
