@@ -332,6 +332,54 @@ def test_an_excess_of_exactly_the_rounding_tolerance_changes_nothing(fast):
     assert integrator() == pytest.approx(-1e-12 - 1e-9, rel=1e-12)
 
 
+def test_the_array_pid_leaves_a_vehicle_exactly_at_the_rounding_tolerance_alone():
+    # vehicle 0 as above (excess 1e-9 = 1e-9 (1 + 0) to the bit); vehicle 1 far beyond it,
+    # so the fleet gets past the all-within-rounding shortcut
+    twin = controllers._PIDBatch(PID(1.0, 1.0, 0.0, dt=DT, anti_windup="back-calculation"), 2)
+    np.testing.assert_array_equal(twin.update(0.0, np.array([-1e-9, -1.0])), [1e-9, 1.0])
+    twin.applied(np.zeros(2))
+    np.testing.assert_array_equal(twin.integrator, [0.0, -1.0])
+
+
+def _three_pid_paths(make):
+    """``(update, integrator)`` pairs of one PID: its methods, its fast stepper, its fleet
+    twin of one vehicle (floats in, floats out)."""
+    pid, fast, twin = make(), make(), controllers._PIDBatch(make(), 1)
+    update, _, integrator, _ = fast._stepper()
+    return [(pid.update, lambda: pid.integrator), (update, integrator),
+            (lambda r, y: twin.update(r, np.array([y]))[0], lambda: twin.integrator[0])]
+
+
+@pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning", "ignore:invalid:RuntimeWarning")
+def test_clamping_undoes_a_sample_that_pushed_an_infinite_output_into_the_limit():
+    # kp e = 1e308 x 10 overflows to inf: the excess over the limit 1 is inf, not NaN
+    for update, integrator in _three_pid_paths(
+            lambda: PID(1e308, 1.0, 0.0, dt=DT, limit=1.0, anti_windup="clamp")):
+        assert update(10.0, 0.0) == 1.0
+        assert update(10.0, 0.0) == 1.0  # integrates dI = 10 DT, then undoes it
+        assert integrator() == 0.0
+
+
+def test_clamping_keeps_a_sample_whose_sign_test_underflows_to_zero():
+    # ki dI excess = 1e-300 x 1e-30 x 99.5 underflows to 0.0, which is not > 0: nothing
+    # undone, although dI (1e-30) is not 0
+    for update, integrator in _three_pid_paths(
+            lambda: PID(1e30, 1e-300, 0.0, dt=DT, limit=0.5, anti_windup="clamp")):
+        assert update(1e-28, 0.0) == 0.5
+        assert update(1e-28, 0.0) == 0.5
+        assert integrator() == 0.5 * DT * (1e-28 + 1e-28)
+
+
+@pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning", "ignore:invalid:RuntimeWarning")
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_an_unlimited_pid_with_an_infinite_output_leaves_its_integrator_alone(sign):
+    # the output inf is not beyond the limit inf, so there is no excess (inf - inf) to unwind
+    for update, integrator in _three_pid_paths(
+            lambda: PID(1e308, 1.0, 0.0, dt=DT, anti_windup="back-calculation")):
+        assert update(sign * 10.0, 0.0) == sign * math.inf
+        assert integrator() == 0.0
+
+
 # ----------------------------------------------------------- SuccessiveLoopClosure
 VEHICLES = {"seed": VTOLParams.seed().hoverable(), "controlbook": VTOLParams.controlbook()}
 

@@ -7,6 +7,7 @@ eigenvalues of the designed loops.
 
 import math
 import re
+import types
 
 import control
 import numpy as np
@@ -552,6 +553,10 @@ def _tf_2x1(outputs, inputs):
      "plant must be a continuous-time transfer function (dt = 0)"),
     (np.array([1.0, 2.0]),
      "plant must be a python-control TransferFunction b0/(s^2 + a1 s + a0), got ndarray"),
+    # a look-alike without a time base is not taken for a continuous-time plant
+    (types.SimpleNamespace(num=[[[1.0]]], den=[[[1.0, 0.0, 0.0]]], ninputs=1, noutputs=1),
+     "plant must be a python-control TransferFunction b0/(s^2 + a1 s + a0), got "
+     "SimpleNamespace"),
 ])
 def test_pd_gains_plant_errors_in_full(plant, message):
     with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
@@ -651,6 +656,20 @@ def test_reference_gain_zero_dc_tolerance_scales_with_B():
             else:
                 kr = reference_gain([[-1.0]], [[b]], C_r, [[0.0]])
                 assert kr == pytest.approx(1.0 / (factor * tol), rel=1e-12)
+
+
+def test_reference_gain_boundaries_taken_exactly():
+    """A DC gain of exactly 1e-12 is not zero; a condition number of exactly 1e12 is not
+    singular, one of 1e12 + 0.5 is (a diagonal loop: its condition number is exact)."""
+    assert reference_gain([[-1.0]], [[1.0]], [[1e-12]], [[0.0]]) == 1e12  # dc = -1e-12
+    for cond, singular in ((1e12, False), (1e12 + 0.5, True)):
+        A = np.diag([-1.0, -1.0 / cond])
+        assert np.linalg.cond(A) == cond
+        if singular:
+            with pytest.raises(ValueError, match="^A - B K is singular"):
+                reference_gain(A, [[1.0], [1.0]], [[1.0, 0.0]], [[0.0, 0.0]])
+        else:
+            assert reference_gain(A, [[1.0], [1.0]], [[1.0, 0.0]], [[0.0, 0.0]]) == 1.0
 
 
 def test_poles_as_a_column_or_row_are_read_flat():

@@ -211,6 +211,23 @@ def test_a_twin_names_the_vehicle_whose_command_diverged(column, vehicle):
         twin(0.25, Y[:, :3])
 
 
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+@pytest.mark.parametrize("loop", ["lon", "lat"])
+def test_a_twin_counts_a_command_of_exactly_the_limit_as_diverged(loop, sign):
+    # F = F_e + h_r - h and tau = tau_e + z_r - z (unit gains): vehicle 1, at rest at 0,
+    # commands exactly +-1e9 N (or N m); vehicles 0 and 2, 1 m and 2 m beyond it, less
+    limit = sign * 1e9
+    h_r, z_r = (limit - P.hover_force, 0.0) if loop == "lon" else (0.0, limit - P.hover_torque)
+    assert P.hover_force + h_r == limit or P.hover_torque + z_r == limit
+    twin = StateFeedback(P, np.array([[1.0, 0.0]]), np.array([[1.0, 0.0, 0.0, 0.0]]),
+                         (z_r, h_r), kr_lon=1.0, kr_lat=1.0).batch(3)
+    twin.reset()
+    Y = np.zeros((3, 6))
+    Y[:, 1 if loop == "lon" else 0] = [sign, 0.0, 2.0 * sign]
+    with pytest.raises(SimulationDiverged, match=r"^StateFeedback diverged on vehicle 1 "):
+        twin(0.0, Y)
+
+
 def test_fleet_noise_is_drawn_from_seed_0_by_default():
     ctl = CONTROLLERS["slc"]()
     noise = (0.01, 0.02, 0.001)

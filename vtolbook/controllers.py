@@ -899,7 +899,6 @@ class _StateSpaceVTOL:
             feedback[0, lon.n] = lon.kd
             feedback[1, nl + lat.n] = lat.kd
         self._M, self._nl, self._N = M, nl, N
-        self._feedback = feedback
         self._G = np.vstack([M, feedback @ M])  # (xi_k, feedback_k) in one product
         x0 = np.zeros(6) if xhat0 is None else np.asarray(xhat0, dtype=float).reshape(-1)
         if x0.shape != (6,) or not np.all(np.isfinite(x0)):
@@ -1346,8 +1345,7 @@ class _PIDBatch:
         return self._I
 
     def update(self, reference, measurement) -> np.ndarray:
-        y = measurement if type(measurement) is np.ndarray else np.asarray(measurement,
-                                                                         dtype=float)
+        y = measurement  # a float array: the twins hand columns of the fleet's outputs
         e = reference - y
         if self._on_error:
             y = -e
@@ -1477,9 +1475,9 @@ class _StateSpaceBatch:
         for integ in self.integ.values():
             if integ is not None:
                 integ.reset()
-        self._u = (zeros, zeros)
-        self._u_cmd = {"lon": zeros, "lat": zeros}
-        self._u_I = {"lon": zeros, "lat": zeros}
+        # every call writes its loops' commands (and integrator outputs) before applied
+        # reads them, and applied sets the forces _u that the observer's next call reads
+        self._u_cmd, self._u_I = {}, {}
         self._last = (0.0, 0.0, zeros + self.F_e, zeros + self.tau_e)
         if self.ctl._observer:
             self._xi = np.tile(self.ctl._xi0, (n, 1))
@@ -1526,7 +1524,6 @@ class _StateSpaceBatch:
             d_lat = xi[:, nl + 4] if ctl._disturbance else None
         F_t = self._command("lon", ctl.lon, x_lon, h_r, h, d_lon)
         tau_t = self._command("lat", ctl.lat, x_lat, z_r, z, d_lat)
-        self._u = (F_t, tau_t)
         F, tau = self.F_e + F_t, self.tau_e + tau_t
         # a NaN fails the comparison, so this also catches NaN
         if not (np.abs(F).max() < _COMMAND_LIMIT and np.abs(tau).max() < _COMMAND_LIMIT):

@@ -237,7 +237,7 @@ class PDGains:
 def _second_order_plant(plant) -> tuple[float, float, float]:
     """Return ``(b0, a1, a0)`` of a plant ``b0 / (s^2 + a1 s + a0)``, or raise."""
     try:
-        num, den = plant.num, plant.den
+        num, den, dt = plant.num, plant.den, plant.dt
         ninputs, noutputs = plant.ninputs, plant.noutputs
     except AttributeError:
         raise ValueError(
@@ -246,7 +246,7 @@ def _second_order_plant(plant) -> tuple[float, float, float]:
         ) from None
     if (ninputs, noutputs) != (1, 1):
         raise ValueError(f"plant must be single-input single-output, got {noutputs}x{ninputs}")
-    if getattr(plant, "dt", 0) not in (0, None):
+    if dt not in (0, None):
         raise ValueError("plant must be a continuous-time transfer function (dt = 0)")
     num = np.trim_zeros(np.atleast_1d(np.asarray(num[0][0], dtype=float)), "f")
     den = np.trim_zeros(np.atleast_1d(np.asarray(den[0][0], dtype=float)), "f")
