@@ -17,6 +17,7 @@ from vtolbook.controllers import (
     DisturbanceObserverFeedback,
     ObserverFeedback,
     StateFeedback,
+    _expm_small,
     _squarings,
 )
 
@@ -92,3 +93,14 @@ def test_the_exponential_squares_the_fewest_times_for_a_norm_of_one_half(X):
     assert isinstance(s, int) and s >= 0
     assert norm / 2.0**s <= 0.5
     assert s == 0 or norm / 2.0 ** (s - 1) > 0.5
+
+
+def test_the_exponential_sums_the_documented_18_terms():
+    """On the shift matrix J (ones above the diagonal, J^20 = 0) e^(J/2) has (1/2)^k / k!
+    on its k-th superdiagonal: the terms up to k = 18 are there, the 19th is not."""
+    Y = np.eye(21, k=1) / 2.0  # ||Y||_inf = 1/2: no squaring
+    E = _expm_small(Y)
+    for k in range(19):
+        np.testing.assert_allclose(np.diagonal(E, k), 0.5**k / math.factorial(k), rtol=1e-15)
+    assert not np.diagonal(E, 19).any() and not np.diagonal(E, 20).any()
+    assert not np.tril(E, -1).any()

@@ -401,6 +401,8 @@ def test_unstable_design_raises_with_the_time():
                                            (0, 0), E_lat=[1, 2]), "E_lat must be 4 finite"),
     (lambda d: ObserverFeedback(d.p, d.K_lon, d.K_lat, d.L_lon, d.L_lat, (0, 0), xhat0=[0, 0]),
      "xhat0 must be 6"),
+    (lambda d: ObserverFeedback(d.p, d.K_lon, d.K_lat, d.L_lon, d.L_lat, (0, 0),
+                                xhat0=[None, 0, 0, 0, 0, 0]), r"^xhat0 must be 6 finite numbers"),
     (lambda d: StateFeedback(d.p, d.K_lon, d.K_lat, "up"), "reference must be"),
     (lambda d: StateFeedback(d.p.replace(ml=0.2), d.K_lon, d.K_lat, (0, 0)),
      "equal rotor masses"),
