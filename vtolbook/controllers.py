@@ -1379,9 +1379,10 @@ class _PIDBatch:
             u -= self.kd * self._ydot
         self._u_unsat = u
         if self._limited:
-            u = np.maximum(u, self.low) if self.low > -math.inf else u.copy()
-            if self.high < math.inf:
-                np.minimum(u, self.high, out=u)
+            # both clips even where one limit is infinite (a no-op there, no shortcut);
+            # maximum makes the new array that _u_unsat does not share
+            u = np.maximum(u, self.low)
+            np.minimum(u, self.high, out=u)
             self._unwind(u)
         return u
 

@@ -114,9 +114,9 @@ def _pole_array(poles, n: int | None, what: str) -> np.ndarray:
 
 
 def _fmt(values) -> str:
-    """Format poles compactly for error messages."""
+    """Format poles (a 1-D sequence: every caller has one) compactly for error messages."""
     out = []
-    for v in np.asarray(values, dtype=complex).reshape(-1):
+    for v in np.asarray(values, dtype=complex):
         out.append(f"{v.real:.6g}" if v.imag == 0 else f"{v.real:.6g}{v.imag:+.6g}j")
     return "[" + ", ".join(out) + "]"
 
