@@ -81,6 +81,14 @@ def test_natural_frequency_rejects_bad_rise_time(bad):
         natural_frequency(bad)
 
 
+def test_second_order_poles_at_and_above_critical_damping():
+    """Closed forms, no sympy (a fast check): -zeta wn +- wn sqrt(zeta^2 - 1), real."""
+    assert repr(second_order_poles(2.0, 1.0)) == "array([-2.+0.j, -2.+0.j])"  # the docstring's
+    np.testing.assert_array_equal(second_order_poles(2.0, 1.25), [-1.0, -4.0])  # wn r = 1.5
+    below = second_order_poles(2.0, 0.6)  # a conjugate pair, wd = wn sqrt(1 - zeta^2) = 1.6
+    np.testing.assert_allclose(below, [-1.2 + 1.6j, -1.2 - 1.6j], rtol=1e-15)
+
+
 def test_second_order_poles_are_the_roots():
     s = sp.symbols("s")
     for wn, zeta in [(2.0, 0.5), (3.0, 1.0), (1.5, 2.0)]:

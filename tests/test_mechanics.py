@@ -22,6 +22,18 @@ def der():
     return mechanics.derivation()
 
 
+def test_hover_operating_point_is_level_and_at_rest(s):
+    op = mechanics.hover_operating_point()
+    assert [op[x] for x in s.state] == [0] * 6
+    assert op[s.f_l] == (s.mc / 2 + s.ml) * s.g and op[s.f_r] == (s.mc / 2 + s.mr) * s.g
+
+
+def test_substitute_replaces_velocities_then_coordinates(s):
+    thetadot = s.theta.diff(s.t)
+    expr = s.z + 3 * thetadot + s.theta
+    assert mechanics.substitute(expr, {s.theta: 0.5, thetadot: 2.0, s.z: 1}) == 7.5
+
+
 def test_symbols_are_named_as_their_fields(s):
     """Each symbol prints as its field's name with the subscript marked (m_c for mc ...)."""
     for field in dataclasses.fields(s):

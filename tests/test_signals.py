@@ -80,6 +80,7 @@ def test_sums_and_scaling():
 def test_stack():
     r = stack(square(2.0, period=10.0, offset=3.0), 5.0)
     assert r(0.0) == (5.0, 5.0) and r(6.0) == (1.0, 5.0)
+    assert r(6) == r(np.float64(6.0)) == r(np.array(6.0)) == (1.0, 5.0)  # any number
     arr = r(T)
     assert arr.shape == (T.size, 2)
     np.testing.assert_allclose(arr[:, 1], 5.0)
