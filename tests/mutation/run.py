@@ -273,7 +273,7 @@ def _patch_caches_and_passes(collect_once: bool) -> None:
         collected = _RUN.get("collected")
         if collected is None or not collected.has(tests):
             return run_tests(self, mutant_name=mutant_name, tests=tests)
-        return collected.run(mutant_name, tests)
+        return collected.run(mutant_name, cache_reset_last(mutant_name, list(tests)))
 
     mm.run_stats_collection = run_stats_collection_marked
     mm.collect_or_load_stats = collect_or_load_stats_propagated
@@ -282,6 +282,27 @@ def _patch_caches_and_passes(collect_once: bool) -> None:
     if collect_once:
         ForkRunner.startup = startup_collecting_once
         PytestRunner.run_tests = run_tests_collected
+
+
+def cache_reset_last(mutant: str, tests: list[str]) -> list[str]:
+    """``tests`` (fastest first), those that reach a cache this mutant empties moved last.
+
+    The stats pass timed those tests with the cached results of the original code (the
+    sympy derivation: 0.4 ms for a test that reads ``hover_jacobians``), but under a mutant
+    below the cache they compute it again, with the mutant: 40 s for
+    ``hover_operating_point`` returning a tilted state. A test that reaches the mutated
+    function without the cache (a direct check) runs first and fails in milliseconds. The
+    same tests run; a survivor still runs all of them.
+    """
+    from mutmut.state import state
+
+    above = _RUN["cached_above"].get(mutant.partition("__mutmut_")[0], ())
+    if not above:
+        return tests
+    by_function = state().tests_by_mangled_function_name
+    recomputing = set().union(*(by_function.get(name, ()) for name in above))
+    return ([t for t in tests if t not in recomputing]
+            + [t for t in tests if t in recomputing])
 
 
 class CollectedTests:
