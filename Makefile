@@ -16,8 +16,13 @@ BIN := $(VENV)/bin
 # Stamp of a complete install: pip ran to the end after the last change of pyproject.toml.
 INSTALLED := $(VENV)/.installed
 # JupyterLab settings defaults for this environment only (never the user's home):
-# double-clicking a chapter .md opens it as a notebook. Template tracked in jupyter/.
+# double-clicking a chapter .md opens it as a notebook; the notebook toolbar has no
+# execution indicator and the tab's favicon does not switch to busy: on every slider move
+# the kernel reports busy and idle, and those two redraws cost a panel 5-15 ms of the
+# page's time each (README, "Sliders that answer at once"). The status bar still shows the
+# kernel's state. Templates tracked in jupyter/.
 LAB_OVERRIDES := $(VENV)/share/jupyter/lab/settings/overrides.json
+LAB_PAGE_CONFIG := $(VENV)/etc/jupyter/labconfig/page_config.json
 
 # Extra arguments for `jupyter lab`, e.g. make lab LAB_ARGS="--no-browser --port=8899".
 LAB_ARGS ?=
@@ -67,7 +72,7 @@ help:
 	@echo "make .venv  only make the environment"
 
 # `make .venv` alone makes (or updates) the environment; it does nothing when up to date.
-.venv: $(INSTALLED) $(LAB_OVERRIDES)
+.venv: $(INSTALLED) $(LAB_OVERRIDES) $(LAB_PAGE_CONFIG)
 
 $(INSTALLED): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
@@ -77,6 +82,10 @@ $(INSTALLED): pyproject.toml
 	touch $@
 
 $(LAB_OVERRIDES): jupyter/lab/settings/overrides.json $(INSTALLED)
+	mkdir -p $(@D)
+	cp $< $@
+
+$(LAB_PAGE_CONFIG): jupyter/labconfig/page_config.json $(INSTALLED)
 	mkdir -p $(@D)
 	cp $< $@
 

@@ -72,6 +72,26 @@ def test_in_the_report_callouts_render_as_boxes(chapter):
     assert raw == 0
 
 
+def test_the_kernel_busy_indicators_that_cost_a_slider_move_are_off(chapter):
+    # make lab's settings (jupyter/): every move makes the kernel busy and idle again, and
+    # the toolbar's execution indicator and the busy favicon redraw on both (README)
+    page = chapter["page"]
+    page.evaluate("""() => { window.__favicon = [];
+        new MutationObserver(r => window.__favicon.push(...r.map(m => m.target.rel)))
+            .observe(document.head, {subtree: true, attributes: true, attributeFilter: ['rel']});
+    }""")
+    labdriver.press_latencies(page, 0, presses=2, pause_s=0.2)
+    got = page.evaluate("""() => { const w = window.jupyterapp.shell.currentWidget;
+        const status = [...document.querySelectorAll('#jp-main-statusbar *')]
+            .map(e => e.textContent).filter(t => /\\| (Idle|Busy)/.test(t));
+        return {toolbar: [...w.toolbar.names()], swaps: window.__favicon,
+                favicons: document.querySelectorAll('link.favicon').length,
+                statusBar: status.length > 0}; }""")
+    assert "kernelName" in got["toolbar"] and "executionProgress" not in got["toolbar"], got
+    assert got["favicons"] >= 2 and got["swaps"] == [], got   # idle and busy icons, not swapped
+    assert got["statusBar"], got    # the kernel's state is still on screen
+
+
 def test_slider_key_press_changes_the_figure(chapter):
     page = chapter["page"]
     assert labdriver.panel_roots(page, at_least=1) >= 1
