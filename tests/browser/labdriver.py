@@ -400,6 +400,19 @@ def focus_slider(page, panel: int, slider: int = 0) -> str:
     return "ArrowLeft" if now - low > top - now else "ArrowRight"
 
 
+#: What a key press on a slider depends on: where the focus is, the slider's value, the kernel.
+_STATE_JS = """([i, j]) => {
+  const root = window.__vb.roots()[i], a = document.activeElement;
+  const handle = root.querySelectorAll('.noUi-handle')[j];
+  const w = window.jupyterapp.shell.currentWidget;
+  const k = w.sessionContext.session && w.sessionContext.session.kernel;
+  return {focus: a ? `${a.tagName}.${[...a.classList].join('.')}` : null,
+          focusOnHandle: a === handle, value: handle.getAttribute('aria-valuenow'),
+          rootAttached: root.isConnected, roots: window.__vb.roots().length,
+          kernel: k ? k.status : null, mode: w.content.mode};
+}"""
+
+
 def press_latencies(page, panel: int, presses: int = 15, pause_s: float = 0.25,
                     slider: int = 0, timeout_s: float = 10.0) -> list[float]:
     """Press an arrow key on a panel's slider ``presses`` times; each latency in ms.
@@ -413,9 +426,16 @@ def press_latencies(page, panel: int, presses: int = 15, pause_s: float = 0.25,
     latencies = []
     for _ in range(presses):
         page.evaluate("() => { window.__vb.changes = []; }")
+        before = page.evaluate(_STATE_JS, [panel, slider])
         page.keyboard.press(key)
-        page.wait_for_function("() => window.__vb.changes.length > 0",
-                               timeout=timeout_s * 1000, polling="raf")
+        try:
+            page.wait_for_function("() => window.__vb.changes.length > 0",
+                                   timeout=timeout_s * 1000, polling="raf")
+        except Exception as exc:  # noqa: BLE001 - say what the page looked like
+            after = page.evaluate(_STATE_JS, [panel, slider])
+            raise TimeoutError(f"no new figure {timeout_s:g} s after pressing {key} on panel "
+                               f"{panel}'s slider {slider}: before the press {before}, "
+                               f"after {after}") from exc
         change = page.evaluate("() => window.__vb.changes[0]")
         latencies.append(change["shown"] - change["key"])
         time.sleep(pause_s)
