@@ -404,12 +404,14 @@ def focus_slider(page, panel: int, slider: int = 0) -> str:
 _STATE_JS = """([i, j]) => {
   const root = window.__vb.roots()[i], a = document.activeElement;
   const handle = root.querySelectorAll('.noUi-handle')[j];
-  const w = window.jupyterapp.shell.currentWidget;
-  const k = w.sessionContext.session && w.sessionContext.session.kernel;
+  // JupyterLab's notebook, if this is JupyterLab (the demo's Voila page has none)
+  const w = window.jupyterapp && window.jupyterapp.shell.currentWidget;
+  const s = w && w.sessionContext && w.sessionContext.session;
   return {focus: a ? `${a.tagName}.${[...a.classList].join('.')}` : null,
           focusOnHandle: a === handle, value: handle.getAttribute('aria-valuenow'),
           rootAttached: root.isConnected, roots: window.__vb.roots().length,
-          kernel: k ? k.status : null, mode: w.content.mode};
+          kernel: s && s.kernel ? s.kernel.status : null,
+          mode: w && w.content ? w.content.mode : null};
 }"""
 
 
