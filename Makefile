@@ -18,8 +18,8 @@ INSTALLED := $(VENV)/.installed
 # JupyterLab settings defaults for this environment only (never the user's home):
 # double-clicking a chapter .md opens it as a notebook; the notebook toolbar has no
 # execution indicator and the tab's favicon does not switch to busy: on every slider move
-# the kernel reports busy and idle, and those two redraws cost a panel 5-15 ms of the
-# page's time each (README, "Sliders that answer at once"). The status bar still shows the
+# the kernel reports busy and idle, and those two redraws cost a panel 5-10 ms of the
+# page's time each (README, "Slider panels"). The status bar still shows the
 # kernel's state. Templates tracked in jupyter/.
 LAB_OVERRIDES := $(VENV)/share/jupyter/lab/settings/overrides.json
 LAB_PAGE_CONFIG := $(VENV)/etc/jupyter/labconfig/page_config.json

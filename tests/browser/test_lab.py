@@ -2,10 +2,11 @@
 
 One page for the module (opening and running a chapter is the slow part): the tests below
 look at that page in order: the chapter opened as a notebook on double-click, every cell
-ran without an error output, the "In the report" callouts are boxes, a key press on a
-slider changes the figure, and no console error appeared. A last test holds a key down on
-a deliberately slow panel, added to the same notebook, and checks that the figure catches
-up at once when the key is released.
+ran without an error output, the "In the report" callouts are boxes, neither the toolbar
+nor the favicon redraws when a slider move makes the kernel busy (make lab's settings), a
+key press on a slider changes the figure, and no console error appeared. A last test
+holds a key down on a deliberately slow panel, added to the same notebook, and checks that
+the figure catches up at once when the key is released.
 """
 
 from __future__ import annotations
