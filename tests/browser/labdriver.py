@@ -285,10 +285,12 @@ def run_all(page, timeout_s: float = 300.0, quiet_s: float = 3.0) -> float:
 def wait_cells_rendered(page, timeout_s: float = 60.0) -> float:
     """Wait until JupyterLab has rendered every cell of the current notebook; return the wait (s).
 
-    In its default windowing mode ("defer") JupyterLab first shows placeholders for the cells
-    below the screen and renders them one by one when the page is idle, for a while after
-    "Run All" has finished (seconds for a long chapter). A slider timed meanwhile shares
-    the page's main thread with that rendering. Returns after ``timeout_s`` regardless.
+    In its "defer" windowing mode JupyterLab first shows placeholders for the cells below
+    the screen and renders them one by one when the page is idle, for a while after "Run
+    All" has finished (seconds for a long chapter). A slider timed meanwhile shares the
+    page's main thread with that rendering. JupyterLab 4.7's default mode,
+    "contentVisibility", makes no placeholders: then this returns at once. Returns after
+    ``timeout_s`` regardless.
     """
     t0 = time.monotonic()
     try:
