@@ -411,6 +411,7 @@ _STATE_JS = """([i, j]) => {
   const s = w && w.sessionContext && w.sessionContext.session;
   return {focus: a ? `${a.tagName}.${[...a.classList].join('.')}` : null,
           focusOnHandle: a === handle, value: handle.getAttribute('aria-valuenow'),
+          min: handle.getAttribute('aria-valuemin'), max: handle.getAttribute('aria-valuemax'),
           rootAttached: root.isConnected, roots: window.__vb.roots().length,
           kernel: s && s.kernel ? s.kernel.status : null,
           mode: w && w.content ? w.content.mode : null};
@@ -422,7 +423,9 @@ def press_latencies(page, panel: int, presses: int = 15, pause_s: float = 0.25,
     """Press an arrow key on a panel's slider ``presses`` times; each latency in ms.
 
     Each latency runs from the key event's timestamp to the animation frame after the
-    panel's new image was decoded. Between presses the page rests ``pause_s``.
+    panel's new image was decoded. Between presses the page rests ``pause_s``. The key is
+    the arrow towards the slider's farther end, and the other arrow once the slider is at
+    the end (a slider a few steps long takes any number of presses).
     """
     key = focus_slider(page, panel, slider)
     page.evaluate("i => window.__vb.watch(i)", panel)
@@ -431,6 +434,11 @@ def press_latencies(page, panel: int, presses: int = 15, pause_s: float = 0.25,
     for _ in range(presses):
         page.evaluate("() => { window.__vb.changes = []; }")
         before = page.evaluate(_STATE_JS, [panel, slider])
+        now, low, top = (float(before[k]) for k in ("value", "min", "max"))
+        if (now >= top) if key == "ArrowRight" else (now <= low):
+            # at the end it moves towards: the key would not move the slider (chapter 10's
+            # k_I is 8 steps from its end, and 15 presses were asked for)
+            key = "ArrowLeft" if key == "ArrowRight" else "ArrowRight"
         page.keyboard.press(key)
         try:
             page.wait_for_function("() => window.__vb.changes.length > 0",
